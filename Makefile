@@ -1,0 +1,48 @@
+# The user's entry points (DESIGN.md). Every target sets up .venv first when needed.
+SHELL := /bin/bash
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+DATASET ?= datasets/leonardo_button_press
+NAME = $(notdir $(patsubst %/,%,$(DATASET)))
+export HF_DATASETS_DISABLE_PROGRESS_BARS := 1
+export TOKENIZERS_PARALLELISM := false
+
+.PHONY: setup learn test test-fast data validate bench import-real doctor clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@base=$$(scripts/find_python.sh) || exit 1; \
+	echo "setup: building $(VENV) with $$base (once; later runs reuse it)"; \
+	[ -x $(PY) ] || $$base -m venv $(VENV) || exit 1; \
+	$(PY) -m pip install -q --disable-pip-version-check uv || exit 1; \
+	$(VENV)/bin/uv pip install -q --compile-bytecode --python $(PY) -e '.[dev]' || exit 1
+	@touch $(STAMP)
+
+learn: $(STAMP)
+	$(PY) -m pipelines.learn $(DATASET)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+data: $(STAMP)
+	$(PY) -m demogen.build --out datasets
+
+validate: $(STAMP)
+	$(PY) -m schemas.validate $(DATASET)
+
+bench: $(STAMP)
+	$(PY) -m bench
+
+import-real: $(STAMP)
+	$(PY) -m pipelines.import_tracked ../shared/real/reach_to_grasp --out build/reach_to_grasp
+
+doctor: $(STAMP)
+	@for d in datasets/*/; do [ -f $$d/meta/info.json ] && $(VENV)/bin/lerobot-doctor $$d; done
+
+clean:
+	rm -rf artifacts build

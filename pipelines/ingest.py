@@ -1,0 +1,137 @@
+"""Stage `ingest`: a demo dataset folder -> demos.parquet (one row per sample).
+
+Reads the LeRobot v3.0 parquet with pyarrow (never `LeRobotDataset`: its import costs seconds),
+computes the end effector by forward kinematics (or takes the tracked point of a tracked-point
+dataset) and the demo's object point: the median of the tracked object point over the frames
+before the hand first comes close to it (tracked, and not yet moved or occluded by the robot).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from pipelines.kinematics import RobotModel
+from schemas.artifacts import DEMOS
+from schemas.dataset import (
+    ACTION,
+    EE_POSITION,
+    ENVIRONMENT_STATE,
+    ROBOT_URDF,
+    STATE,
+    TACTILE,
+    dataset_kind,
+    feature_names,
+    object_tracked,
+    read_frames,
+    validate_dataset,
+)
+from schemas.errors import InvalidDataset, InvalidParameter, Problem
+from pipelines.io import arrow_of
+
+
+@dataclass(frozen=True)
+class IngestParams:
+    """approach_fraction: the object point is taken from frames before the hand's distance to
+    the object first falls below this fraction of its distance at the demo's start (in (0, 1]);
+    min_object_frames: fewer usable frames than this falls back to every tracked frame."""
+
+    approach_fraction: float = 0.25
+    min_object_frames: int = 3
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.approach_fraction <= 1.0:
+            raise InvalidParameter(
+                f"the 'approach_fraction' parameter of ingest must be a float in (0, 1]. Got {self.approach_fraction!r} instead."
+            )
+
+
+@dataclass
+class Ingested:
+    """The ingest result: the table, and what later stages need to know about the dataset."""
+
+    table: pa.Table
+    robot_type: str
+    joint_names: list[str]
+    fps: float
+    kind: str
+
+
+def robot_for(root: Path, info: dict) -> RobotModel:
+    """The robot model of a dataset: its own meta/robot.urdf wins over the built-in one."""
+    urdf = Path(root) / ROBOT_URDF
+    return RobotModel.load(str(info.get("robot_type")), urdf if urdf.is_file() else None)
+
+
+def object_point(ee: np.ndarray, env: np.ndarray, params: IngestParams) -> np.ndarray:
+    """The demo's object point (3,) [m] from the tracked point env (T, >=3) and the hand ee (T, 3)."""
+    tracked = object_tracked(env)
+    if not tracked.any():
+        return np.full(3, np.nan)
+    xyz = env[:, :3]
+    first = np.median(xyz[tracked][: max(params.min_object_frames, 10)], axis=0)
+    distance = np.linalg.norm(ee - first, axis=1)
+    near = np.nonzero(distance < params.approach_fraction * distance[0])[0]
+    before = np.arange(len(ee)) < (near[0] if len(near) else len(ee))
+    usable = tracked & before
+    if usable.sum() < params.min_object_frames:
+        usable = tracked
+    return np.median(xyz[usable], axis=0)
+
+
+def ingest(root: Path, params: IngestParams = IngestParams()) -> Ingested:
+    """Validate the dataset and build the demos table (schema `schemas.artifacts.DEMOS`)."""
+    root = Path(root)
+    info = validate_dataset(root)
+    kind = dataset_kind(info)
+    features = info["features"]
+    keys = [k for k in (STATE, ACTION, TACTILE, ENVIRONMENT_STATE, EE_POSITION) if k in features]
+    frames = read_frames(root, keys)
+    n = len(frames.episode)
+    if kind == "joint":
+        robot = robot_for(root, info)
+        joint_names = robot.joint_names
+        q = frames.columns[STATE]
+        ee = robot.fk(q)
+        if ACTION in frames.columns and feature_names(features[ACTION]) == joint_names:
+            action = frames.columns[ACTION]
+            cmd_ee = robot.fk(action)
+        else:
+            action = np.full_like(q, np.nan)
+            cmd_ee = np.full((n, 3), np.nan)
+    else:
+        joint_names, q, action = [], np.empty((n, 0)), np.empty((n, 0))
+        ee = frames.columns[EE_POSITION]
+        cmd_ee = np.full((n, 3), np.nan)
+    tactile = frames.columns[TACTILE].sum(axis=1) if TACTILE in frames.columns else np.full(n, np.nan)
+    env = frames.columns.get(ENVIRONMENT_STATE, np.full((n, 3), np.nan))
+    obj = np.where(object_tracked(env)[:, None], env[:, :3], np.nan)
+    O = np.empty((n, 3))
+    t = np.empty(n)
+    for demo in frames.demos():
+        rows = frames.episode == demo
+        O[rows] = object_point(ee[rows], env[rows], params)
+        t[rows] = frames.timestamp[rows] - frames.timestamp[rows][0]
+    columns = {"demo": frames.episode.astype(np.int32), "t": t}
+    for j, name in enumerate(joint_names):
+        columns[name] = q[:, j]
+    for j, name in enumerate(joint_names):
+        columns[f"action.{name}"] = action[:, j]
+    columns["tactile"] = tactile
+    for j, axis in enumerate("xyz"):
+        columns[f"obj_{axis}"] = obj[:, j]
+    for j, axis in enumerate("xyz"):
+        columns[f"O_{axis}"] = O[:, j]
+    for j, axis in enumerate("xyz"):
+        columns[f"ee_{axis}"] = ee[:, j]
+    for j, axis in enumerate("xyz"):
+        columns[f"cmd_ee_{axis}"] = cmd_ee[:, j]
+    schema = DEMOS.arrow_schema(joint_names)
+    table = pa.Table.from_arrays([arrow_of(columns[f.name], f.type) for f in schema], schema=schema)
+    if any(np.isnan(O[frames.episode == d]).all() for d in frames.demos()) and kind == "joint":
+        missing = [d for d in frames.demos() if np.isnan(O[frames.episode == d]).all()]
+        raise InvalidDataset([Problem(str(root), "no object point could be derived", demo=d, feature=ENVIRONMENT_STATE) for d in missing])
+    return Ingested(table, str(info.get("robot_type")), joint_names, float(info["fps"]), kind)

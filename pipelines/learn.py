@@ -1,0 +1,55 @@
+"""python -m pipelines.learn [DATASET]: learn a skill from a demo dataset (the whole DAG).
+
+Artifacts go to artifacts/<name>/. Bad input stops with one clear line and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+from schemas.errors import EXIT_BAD_INPUT, SkillError
+
+DEFAULT_DATASET = Path("datasets/leonardo_button_press")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m pipelines.learn", description=__doc__)
+    parser.add_argument("dataset", nargs="?", type=Path, default=DEFAULT_DATASET, help="LeRobot v3.0 demo dataset folder")
+    parser.add_argument("--artifacts", type=Path, default=None, help="output folder (default artifacts/<name>)")
+    parser.add_argument("--from", dest="start", default=None, help="first stage to run")
+    parser.add_argument("--until", dest="stop", default=None, help="last stage to run")
+    parser.add_argument("--force", action="store_true", help="recompute even cached stages")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
+    from pipelines.runner import run
+    from pipelines.stages import default_stages
+
+    dataset = args.dataset
+    if not dataset.exists():
+        print(f"error: {dataset}: no such dataset folder (make learn DATASET=datasets/<name>)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    name = dataset.resolve().name
+    out = args.artifacts or Path("artifacts") / name
+    t0 = time.perf_counter()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        reports = run(default_stages(), dataset, out, args.start, args.stop, args.force)
+    except SkillError as exc:
+        lines = str(exc).splitlines() or [type(exc).__name__]
+        for line in lines:
+            print(f"error: {line}", file=sys.stderr)
+        return exc.exit_status
+    except OSError as exc:
+        print(f"error: {exc.filename or out}: {exc.strerror or exc} (is the output folder writable?)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    ran = sum(r.status == "ran" for r in reports)
+    print(f"learned {name}: {len(reports)} stages ({ran} ran, {len(reports) - ran} cached) in {time.perf_counter() - t0:.2f} s -> {out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

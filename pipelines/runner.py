@@ -1,0 +1,141 @@
+"""The small runner that orders the stages and caches their artifacts.
+
+A stage declares the artifacts it reads and writes; the runner orders stages by those
+declarations, and skips a stage whose cache key (its code, its parameters and the digests of
+its inputs) matches the one recorded when its outputs were last written. Outputs are written
+atomically, and the key last, so a killed run resumes from what is complete. The runner knows
+nothing of what the stages compute.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import json
+import logging
+import time
+from dataclasses import asdict, dataclass, field, is_dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import pyarrow as pa
+
+from pipelines.io import file_digest, tree_digest, write_parquet_atomic, write_text_atomic
+from schemas.errors import InvalidParameter
+
+log = logging.getLogger("skill")
+
+DATASET = "dataset"  # the input every DAG starts from: the dataset folder
+
+
+@dataclass(frozen=True)
+class Output:
+    """What a stage returns for one artifact: a table and the metadata stored with it."""
+
+    table: pa.Table
+    metadata: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """name: the stage; inputs: artifact file names it reads (or DATASET); outputs: the files it
+    writes; compute: (inputs: dict name -> Path, params) -> dict name -> Output; params: a
+    frozen dataclass of the stage's parameters."""
+
+    name: str
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    compute: Callable[[dict[str, Path], Any], dict[str, Output]]
+    params: Any = None
+
+
+@dataclass
+class StageReport:
+    name: str
+    status: str  # 'ran' or 'cached'
+    seconds: float
+
+
+def order(stages: list[Stage]) -> list[Stage]:
+    """Stages in an order where every input is produced before it is read."""
+    produced = {DATASET}
+    remaining, ordered = list(stages), []
+    while remaining:
+        ready = [s for s in remaining if all(i in produced for i in s.inputs)]
+        if not ready:
+            missing = sorted({i for s in remaining for i in s.inputs if i not in produced})
+            raise InvalidParameter(f"no stage produces {missing}")
+        for s in ready:
+            ordered.append(s)
+            produced.update(s.outputs)
+            remaining.remove(s)
+    return ordered
+
+
+def _params_json(params: Any) -> str:
+    value = asdict(params) if is_dataclass(params) else params
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def cache_key(stage: Stage, paths: dict[str, Path]) -> str:
+    h = hashlib.sha256()
+    h.update(stage.name.encode())
+    h.update(inspect.getsource(inspect.getmodule(stage.compute)).encode())
+    h.update(_params_json(stage.params).encode())
+    for name in stage.inputs:
+        p = paths[name]
+        h.update(name.encode())
+        h.update((tree_digest(p) if p.is_dir() else file_digest(p)).encode())
+    return h.hexdigest()
+
+
+def run(
+    stages: list[Stage],
+    dataset: Path,
+    out_dir: Path,
+    start: str | None = None,
+    stop: str | None = None,
+    force: bool = False,
+) -> list[StageReport]:
+    """Run the DAG on `dataset`, writing artifacts under `out_dir`.
+
+    start/stop: run only the stages from `start` to `stop` (names; earlier stages' outputs must
+    exist); force: recompute even when the cache says the outputs are current.
+    """
+    ordered = order(stages)
+    names = [s.name for s in ordered]
+    for value, flag in ((start, "--from"), (stop, "--until")):
+        if value is not None and value not in names:
+            raise InvalidParameter(f"the {flag} stage must be one of {names}. Got {value!r} instead.")
+    first = names.index(start) if start else 0
+    last = names.index(stop) if stop else len(names) - 1
+    out_dir = Path(out_dir)
+    cache_dir = out_dir / ".cache"
+    paths: dict[str, Path] = {DATASET: Path(dataset)}
+    for s in ordered:
+        for o in s.outputs:
+            paths[o] = out_dir / o
+    reports = []
+    for s in ordered[first : last + 1]:
+        missing = [i for i in s.inputs if not paths[i].exists()]
+        if missing:
+            raise InvalidParameter(f"stage {s.name} needs {missing}; run the stages before it first (drop --from)")
+        t0 = time.perf_counter()
+        key = cache_key(s, paths)
+        key_file = cache_dir / f"{s.name}.key"
+        current = key_file.exists() and key_file.read_text() == key and all(paths[o].exists() for o in s.outputs)
+        if current and not force:
+            reports.append(StageReport(s.name, "cached", time.perf_counter() - t0))
+            log.info("%-12s cached   %6.2f s", s.name, reports[-1].seconds)
+            continue
+        if key_file.exists():
+            key_file.unlink()  # outputs are about to change: the old key no longer vouches for them
+        results = s.compute({i: paths[i] for i in s.inputs}, s.params)
+        if sorted(results) != sorted(s.outputs):
+            raise RuntimeError(f"stage {s.name} returned {sorted(results)}, declared {sorted(s.outputs)}")
+        for name, output in results.items():
+            write_parquet_atomic(output.table, paths[name], output.metadata)
+        write_text_atomic(key, key_file)
+        reports.append(StageReport(s.name, "ran", time.perf_counter() - t0))
+        log.info("%-12s ran      %6.2f s", s.name, reports[-1].seconds)
+    return reports

@@ -1,0 +1,27 @@
+"""The DAG of DESIGN.md: every stage with its inputs, outputs and parameters."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pipelines.ingest import IngestParams, ingest
+from pipelines.runner import DATASET, Output, Stage
+from schemas.artifacts import DEMOS
+
+
+def ingest_stage(inputs: dict[str, Path], params: IngestParams) -> dict[str, Output]:
+    result = ingest(inputs[DATASET], params)
+    metadata = {
+        "robot_type": result.robot_type,
+        "joint_names": result.joint_names,
+        "fps": result.fps,
+        "kind": result.kind,
+        "dataset": Path(inputs[DATASET]).name,
+    }
+    return {DEMOS.file: Output(result.table, metadata)}
+
+
+def default_stages() -> list[Stage]:
+    return [
+        Stage("ingest", (DATASET,), (DEMOS.file,), ingest_stage, IngestParams()),
+    ]

@@ -1,0 +1,1 @@
+"""Contracts of the project: the demo dataset contract, artifact schemas, robot models, errors."""

@@ -1,0 +1,88 @@
+"""Artifact schemas: one place that says every column, its dtype and its unit.
+
+Robot-dependent columns (one per joint) are declared by a `per_joint` pattern; `check_table`
+verifies a pyarrow table against a schema and raises one error listing every problem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pyarrow as pa
+
+from schemas.errors import InvalidInput, Problem
+
+
+@dataclass(frozen=True)
+class Column:
+    """name, pyarrow dtype, unit (SI) and meaning of one column."""
+
+    name: str
+    dtype: pa.DataType
+    unit: str
+    meaning: str
+
+
+@dataclass(frozen=True)
+class ArtifactSchema:
+    """An artifact's file name, fixed columns, and per-joint column patterns ({joint} placeholder)."""
+
+    file: str
+    columns: tuple[Column, ...]
+    per_joint: tuple[Column, ...] = ()
+
+    def column_names(self, joint_names: list[str]) -> list[str]:
+        fixed = [c.name for c in self.columns]
+        return fixed[:2] + [c.name.format(joint=j) for c in self.per_joint for j in joint_names] + fixed[2:]
+
+    def arrow_schema(self, joint_names: list[str]) -> pa.Schema:
+        fixed = list(self.columns)
+        joints = [pa.field(c.name.format(joint=j), c.dtype) for c in self.per_joint for j in joint_names]
+        fields = [pa.field(c.name, c.dtype) for c in fixed[:2]] + joints + [pa.field(c.name, c.dtype) for c in fixed[2:]]
+        return pa.schema(fields)
+
+
+F64, I32 = pa.float64(), pa.int32()
+
+DEMOS = ArtifactSchema(
+    file="demos.parquet",
+    columns=(
+        Column("demo", I32, "-", "the demo: the LeRobot episode index"),
+        Column("t", F64, "s", "time since the demo's first frame"),
+        Column("tactile", F64, "counts", "raw force-sensor counts (sum over taxels); NaN without a sensor"),
+        Column("obj_x", F64, "m", "tracked object point, robot base frame; NaN where not tracked"),
+        Column("obj_y", F64, "m", "tracked object point"),
+        Column("obj_z", F64, "m", "tracked object point"),
+        Column("O_x", F64, "m", "the demo's object point (robust median, SPEC section 1); NaN if none"),
+        Column("O_y", F64, "m", "the demo's object point"),
+        Column("O_z", F64, "m", "the demo's object point"),
+        Column("ee_x", F64, "m", "end effector: FK of the measured joints, or the tracked point"),
+        Column("ee_y", F64, "m", "end effector"),
+        Column("ee_z", F64, "m", "end effector"),
+        Column("cmd_ee_x", F64, "m", "end effector of the commanded joints (FK of action); NaN without action"),
+        Column("cmd_ee_y", F64, "m", "commanded end effector"),
+        Column("cmd_ee_z", F64, "m", "commanded end effector"),
+    ),
+    per_joint=(
+        Column("{joint}", F64, "rad", "measured joint angle (observation.state)"),
+        Column("action.{joint}", F64, "rad", "commanded joint angle (action)"),
+    ),
+)
+
+SCHEMAS = {s.file: s for s in (DEMOS,)}
+
+
+def check_table(table: pa.Table, schema: ArtifactSchema, joint_names: list[str], file: str) -> None:
+    """Raise InvalidInput listing every missing, extra or mistyped column of `table`."""
+    expected = schema.arrow_schema(joint_names)
+    problems = []
+    for field in expected:
+        if field.name not in table.column_names:
+            problems.append(Problem(file, "column missing", feature=field.name))
+        elif table.schema.field(field.name).type != field.type:
+            problems.append(Problem(file, f"dtype {table.schema.field(field.name).type}, expected {field.type}", feature=field.name))
+    for name in table.column_names:
+        if name not in expected.names:
+            problems.append(Problem(file, "column not in the schema", feature=name))
+    if problems:
+        raise InvalidInput(problems)

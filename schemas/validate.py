@@ -1,0 +1,29 @@
+"""python -m schemas.validate DATASET: check a demo dataset against the contract (exit 2 if bad)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from schemas.errors import EXIT_BAD_INPUT, InvalidDataset
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m schemas.validate DATASET_FOLDER", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from schemas.dataset import validate_dataset
+
+    try:
+        info = validate_dataset(Path(args[0]))
+    except InvalidDataset as exc:
+        for problem in exc.problems:
+            print(f"error: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"{args[0]}: valid LeRobot {info['codebase_version']} demo dataset, {info.get('total_episodes')} demos, {info.get('robot_type')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
