@@ -1,0 +1,108 @@
+"""The runner behind `make learn`: order, caching, atomic and deterministic artifacts, errors."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow as pa
+import pytest
+
+from pipelines.io import file_digest
+from pipelines.runner import DATASET, Output, Stage, order, run
+from pipelines.stages import default_stages
+from schemas.errors import InvalidParameter
+
+from conftest import DATASETS, ROOT
+
+
+def learn(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pipelines.learn", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def test_learn_runs_then_recomputes_nothing_and_artifacts_are_byte_identical(tmp_path):
+    out = tmp_path / "a"
+    first = run(default_stages(), DATASETS / "leonardo_button_press", out)
+    digest = file_digest(out / "demos.parquet")
+    second = run(default_stages(), DATASETS / "leonardo_button_press", out)
+    assert [r.status for r in first] == ["ran"] * len(first)
+    assert [r.status for r in second] == ["cached"] * len(second)
+    forced = run(default_stages(), DATASETS / "leonardo_button_press", out, force=True)
+    assert [r.status for r in forced] == ["ran"] * len(forced)
+    assert file_digest(out / "demos.parquet") == digest
+    other = tmp_path / "b"
+    run(default_stages(), DATASETS / "leonardo_button_press", other)
+    assert file_digest(other / "demos.parquet") == digest
+
+
+def test_a_changed_dataset_is_recomputed(tmp_path):
+    data = tmp_path / "ds"
+    shutil.copytree(DATASETS / "leonardo_button_press", data)
+    out = tmp_path / "out"
+    run(default_stages(), data, out)
+    (data / "meta" / "ground_truth.parquet").unlink()  # any byte of the input changes the key
+    assert [r.status for r in run(default_stages(), data, out)] == ["ran"]
+
+
+@dataclass(frozen=True)
+class _P:
+    value: int = 1
+
+
+def _make(outputs_seen: list):
+    def compute(inputs, params):
+        outputs_seen.append(params.value)
+        return {"b.parquet": Output(pa.table({"v": [params.value]}))}
+
+    return compute
+
+
+def test_stages_are_ordered_by_their_inputs_and_params_invalidate_the_cache(tmp_path):
+    seen: list = []
+    a = Stage("a", (DATASET,), ("a.parquet",), lambda i, p: {"a.parquet": Output(pa.table({"x": [1]}))})
+    b = Stage("b", ("a.parquet",), ("b.parquet",), _make(seen), _P(1))
+    assert [s.name for s in order([b, a])] == ["a", "b"]
+    run([b, a], DATASETS / "leonardo_button_press", tmp_path)
+    run([b, a], DATASETS / "leonardo_button_press", tmp_path)
+    run([Stage("b", ("a.parquet",), ("b.parquet",), _make(seen), _P(2)), a], DATASETS / "leonardo_button_press", tmp_path)
+    assert seen == [1, 2]
+    with pytest.raises(InvalidParameter, match=r"no stage produces \['z.parquet'\]"):
+        order([Stage("c", ("z.parquet",), ("c.parquet",), _make(seen))])
+    with pytest.raises(InvalidParameter, match="the --from stage must be one of"):
+        run([a], DATASETS / "leonardo_button_press", tmp_path, start="nope")
+
+
+def test_a_stage_that_raises_leaves_completed_artifacts_and_no_partial_one(tmp_path):
+    def boom(inputs, params):
+        raise InvalidParameter("stage b failed on purpose")
+
+    a = Stage("a", (DATASET,), ("a.parquet",), lambda i, p: {"a.parquet": Output(pa.table({"x": [1]}))})
+    with pytest.raises(InvalidParameter):
+        run([a, Stage("b", ("a.parquet",), ("b.parquet",), boom)], DATASETS / "leonardo_button_press", tmp_path)
+    assert (tmp_path / "a.parquet").exists() and not (tmp_path / "b.parquet").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".cache", "a.parquet"]
+
+
+def test_learn_cli_default_dataset_and_errors(tmp_path):
+    ok = learn("--artifacts", str(tmp_path / "out"))
+    assert ok.returncode == 0, ok.stderr
+    assert "learned leonardo_button_press" in ok.stdout
+    assert (tmp_path / "out" / "demos.parquet").exists()
+    missing = learn(str(tmp_path / "nope"))
+    assert missing.returncode == 2
+    assert missing.stderr.strip().endswith("no such dataset folder (make learn DATASET=datasets/<name>)")
+    bad = tmp_path / "bad"
+    shutil.copytree(DATASETS / "leonardo_button_press", bad)
+    (bad / "meta" / "info.json").write_text('{"codebase_version": "v2.1"}')
+    rejected = learn(str(bad), "--artifacts", str(tmp_path / "bad_out"))
+    assert rejected.returncode == 2
+    assert "codebase_version is 'v2.1', expected 'v3.0'" in rejected.stderr
+    assert "Traceback" not in rejected.stderr and not (tmp_path / "bad_out" / "demos.parquet").exists()
+    locked = tmp_path / "locked"
+    locked.write_text("a file where a folder should be")
+    unwritable = learn("--artifacts", str(locked / "sub"))
+    assert unwritable.returncode == 2 and "Traceback" not in unwritable.stderr
+    assert unwritable.stderr.startswith("error: ")
