@@ -1,0 +1,58 @@
+"""python -m bench: run every benchmark and print a table of figures beside their goals."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _measure(code: str, repeats: int = 5) -> tuple[float, float]:
+    """Best wall time [s] of a fresh interpreter running `code`, and its peak RSS [MB]."""
+    best, peak = float("inf"), 0.0
+    wrapper = (
+        "import time, resource; t0 = time.perf_counter();\n" + code + "\n"
+        "import json; print(json.dumps([time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024]))"
+    )
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", wrapper], cwd=ROOT, capture_output=True, text=True, check=True)
+        wall = time.perf_counter() - t0
+        _, rss = json.loads(out.stdout.strip().splitlines()[-1])
+        best, peak = min(best, wall), max(peak, rss)
+    return best, peak
+
+
+def bench_ingest() -> list[tuple[str, str, str]]:
+    code = "from pipelines.ingest import ingest; ingest('datasets/leonardo_button_press')"
+    wall, rss = _measure(code)
+    inproc_code = (
+        "from pipelines.ingest import ingest; import time; ingest('datasets/leonardo_button_press');"
+        "t=time.perf_counter(); [ingest('datasets/leonardo_button_press') for _ in range(10)];"
+        "print((time.perf_counter()-t)/10)"
+    )
+    inproc = float(subprocess.run([sys.executable, "-c", inproc_code], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()[-1])
+    lerobot_code = "from schemas.dataset_io import open_with_lerobot; ds = open_with_lerobot('datasets/leonardo_button_press'); ds.hf_dataset.with_format('numpy')['observation.state']"
+    lr_wall, lr_rss = _measure(lerobot_code, repeats=1)
+    return [
+        ("ingest leonardo_button_press, whole process", f"{wall:.2f} s, {rss:.0f} MB peak RSS", "goal < 0.5 s, < 300 MB"),
+        ("ingest leonardo_button_press, in process", f"{inproc * 1000:.1f} ms", "-"),
+        ("baseline: LeRobotDataset(...) read of the same data", f"{lr_wall:.2f} s, {lr_rss:.0f} MB peak RSS", "(what ingest avoids)"),
+    ]
+
+
+def main() -> int:
+    rows = bench_ingest()
+    width = max(len(r[0]) for r in rows)
+    print(f"{'benchmark'.ljust(width)}  {'measured':<28}  goal / baseline")
+    for name, measured, goal in rows:
+        print(f"{name.ljust(width)}  {measured:<28}  {goal}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
