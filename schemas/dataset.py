@@ -17,6 +17,7 @@ raises once with the list; `read_frames` is the fast pyarrow reader that ingest 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -206,7 +207,7 @@ def validate_dataset(root: Path) -> dict:
         )
     problems: list[Problem] = []
     fps = info.get("fps")
-    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or fps <= 0:
+    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not math.isfinite(fps) or fps <= 0:
         problems.append(Problem(info_path, f"fps must be a positive number of frames per second, got {fps!r}", feature="fps"))
     for meta in ("meta/tasks.parquet", "meta/episodes"):
         if not (root / meta).exists():
@@ -245,6 +246,11 @@ def validate_dataset(root: Path) -> dict:
     if problems:
         raise InvalidDataset(problems)
     frames = read_frames(root, declared)
+    for key in declared:
+        width = frames.columns[key].shape[1]
+        if [width] != list(features[key]["shape"]):
+            where = str(files[0]) if len(files) == 1 else str(root / "data")
+            problems.append(Problem(where, f"holds {width} values a frame, info.json declares shape {list(features[key]['shape'])}", feature=key))
     problems += _check_frames(root, files, frames, kind)
     if problems:
         raise InvalidDataset(problems)
