@@ -144,3 +144,38 @@ def test_make_data_rebuilds_the_shipped_datasets_bit_for_bit(tmp_path, shipped):
 def test_shipped_datasets_are_under_10_mb_together(shipped):
     total = sum(p.stat().st_size for name in shipped for p in (DATASETS / name).rglob("*") if p.is_file())
     assert total < 10 * 2**20
+
+
+def test_teacher_leaves_rest_in_the_absolute_frame_and_contacts_in_the_object_frame(leonardo):
+    """Across object points: paths agree in the base frame early in the reach, in the object frame at contact."""
+    scene = SCENES["leonardo"]
+    points = object_layout(scene, 6, False, np.random.default_rng(11))
+    demos = [teacher_motion("button_press", "leonardo", O, leonardo) for O in points]
+
+    def spreads(phase_of):
+        xs = np.array([leonardo.fk(d.state[int(np.searchsorted(d.t, phase_of(d)))]) for d in demos])
+        rel = xs - points
+        sigma_abs = np.sqrt(np.mean(np.sum((xs - xs.mean(0)) ** 2, axis=1)))
+        sigma_obj = np.sqrt(np.mean(np.sum((rel - rel.mean(0)) ** 2, axis=1)))
+        return sigma_abs, sigma_obj
+
+    early_abs, early_obj = spreads(lambda d: d.segments[0].begin + 0.25 * (d.segments[0].end - d.segments[0].begin))
+    contact_abs, contact_obj = spreads(lambda d: d.segments[1].end)
+    assert early_abs < 0.5 * early_obj  # leaving rest: the same way every time
+    assert contact_obj < 0.05 * contact_abs  # at the button: the same place relative to it
+
+
+def test_a_hesitation_dips_the_speed_inside_its_segment_without_stopping(leonardo):
+    scene, task = SCENES["leonardo"], TASKS["button_press"]
+    O = np.array([-0.05, 0.145, 0.0925])
+    for seed in range(40):
+        d = generate_demo(task, scene, leonardo, O, np.random.default_rng([99, seed]))
+        if d.hesitation:
+            break
+    else:
+        pytest.fail("no hesitation in 40 demos")
+    seg = next(s for s in d.segments if s.name == d.hesitation)
+    inside = (d.t > seg.begin + 0.15 * (seg.end - seg.begin)) & (d.t < seg.end - 0.15 * (seg.end - seg.begin))
+    v = d.teacher_speed[inside]
+    assert v.min() > 0.0  # still one true segment
+    assert v.min() < 0.15 * v.max()  # but a dip deep enough to look like an end and a begin
