@@ -8,7 +8,7 @@ candidates=()
 for name in python3.12 python3.13 python3; do
   p=$(command -v "$name" 2>/dev/null) && candidates+=("$p")
 done
-for root in "${PYENV_ROOT:-$HOME/.pyenv}/versions" /root/.pyenv/versions; do
+for root in "${PYENV_ROOT:-${HOME:-/root}/.pyenv}/versions" "${HOME:-/root}/.pyenv/versions"; do
   [ -d "$root" ] || continue
   for d in $(ls -1 "$root" 2>/dev/null | grep -E "^3\.12\." | sort -rV) $(ls -1 "$root" 2>/dev/null | grep -E "^3\.1[3-9]\." | sort -V); do
     [ -x "$root/$d/bin/python" ] && candidates+=("$root/$d/bin/python")
