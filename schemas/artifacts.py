@@ -69,7 +69,28 @@ DEMOS = ArtifactSchema(
     ),
 )
 
-SCHEMAS = {s.file: s for s in (DEMOS,)}
+DERIVATIVES = ArtifactSchema(
+    file="derivatives.parquet",
+    columns=(
+        Column("demo", I32, "-", "the demo"),
+        Column("t", F64, "s", "time since the demo's first frame"),
+        Column("v_ee_x", F64, "m/s", "smoothed end-effector velocity"),
+        Column("v_ee_y", F64, "m/s", "smoothed end-effector velocity"),
+        Column("v_ee_z", F64, "m/s", "smoothed end-effector velocity"),
+        Column("v_cmd_ee_x", F64, "m/s", "smoothed commanded end-effector velocity; NaN without action"),
+        Column("v_cmd_ee_y", F64, "m/s", "smoothed commanded end-effector velocity"),
+        Column("v_cmd_ee_z", F64, "m/s", "smoothed commanded end-effector velocity"),
+        Column("tactile_rate", F64, "counts/s", "smoothed dw/dt; 0 without tactile data"),
+        Column("msv_joint", F64, "rad^2/s^2", "sum of squared joint velocities; NaN without joints"),
+        Column("msv_ee", F64, "m^2/s^2", "squared end-effector speed (the default MSV)"),
+        Column("msv_cmd_ee", F64, "m^2/s^2", "squared commanded end-effector speed"),
+        Column("msv_tactile_thesis", F64, "mixed", "msv_ee + (1/10000) dw/dt, the thesis's literal form"),
+        Column("msv_tactile", F64, "m^2/s^2", "msv_ee + weight (dw/dt)^2, weight from the data"),
+    ),
+    per_joint=(Column("v.{joint}", F64, "rad/s", "smoothed joint velocity"),),
+)
+
+SCHEMAS = {s.file: s for s in (DEMOS, DERIVATIVES)}
 
 
 def check_table(table: pa.Table, schema: ArtifactSchema, joint_names: list[str], file: str) -> None:

@@ -44,7 +44,10 @@ def test_a_changed_dataset_is_recomputed(tmp_path):
     out = tmp_path / "out"
     run(default_stages(), data, out)
     (data / "meta" / "ground_truth.parquet").unlink()  # any byte of the input changes the key
-    assert [r.status for r in run(default_stages(), data, out)] == ["ran"]
+    statuses = [r.status for r in run(default_stages(), data, out)]
+    # ingest reruns; its output is byte-identical (learning never reads the ground truth), so
+    # the content-hash cache keeps every later stage
+    assert statuses == ["ran"] + ["cached"] * (len(statuses) - 1)
 
 
 @dataclass(frozen=True)
