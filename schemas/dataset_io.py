@@ -16,14 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from schemas.dataset import (
-    ACTION,
-    EE_POSITION,
-    ENVIRONMENT_STATE,
-    STATE,
-    TACTILE,
-)
-
 VIDEO_BACKEND = "pyav"  # we store no video; naming a backend keeps torchcodec's loader quiet
 
 
@@ -110,6 +102,3 @@ def open_with_lerobot(root: Path, repo_id: str = "local/dataset"):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     return LeRobotDataset(repo_id, root=root, video_backend=VIDEO_BACKEND)
-
-
-__all__ = ["ACTION", "EE_POSITION", "ENVIRONMENT_STATE", "STATE", "TACTILE", "DemoArrays", "write_dataset"]
