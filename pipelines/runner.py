@@ -1,8 +1,8 @@
 """The small runner that orders the stages and caches their artifacts.
 
 A stage declares the artifacts it reads and writes; the runner orders stages by those
-declarations, and skips a stage whose cache key (its code, its parameters and the digests of
-its inputs) matches the one recorded when its outputs were last written. Outputs are written
+declarations, and skips a stage whose cache key (the project's code, the stage's parameters
+and the digests of its inputs) matches the one recorded when its outputs were last written. Outputs are written
 atomically, and the key last, so a killed run resumes from what is complete. The runner knows
 nothing of what the stages compute.
 """
@@ -77,10 +77,25 @@ def _params_json(params: Any) -> str:
     return json.dumps(value, sort_keys=True, default=str)
 
 
-def cache_key(stage: Stage, paths: dict[str, Path]) -> str:
+def code_digest() -> str:
+    """Digest of the project's code (every module of `pipelines` and `schemas`, and the robot
+    models): a stage's result depends on the modules it calls, not only on its own, so any
+    change of the code invalidates the cache (correct, and cheap: the stages are fast)."""
+    h = hashlib.sha256()
+    for package in ("pipelines", "schemas"):
+        root = Path(__file__).resolve().parents[1] / package
+        for p in sorted(root.rglob("*")):
+            if p.suffix in (".py", ".urdf") and "__pycache__" not in p.parts:
+                h.update(str(p.relative_to(root.parent)).encode())
+                h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+def cache_key(stage: Stage, paths: dict[str, Path], code: str) -> str:
     h = hashlib.sha256()
     h.update(stage.name.encode())
-    h.update(inspect.getsource(inspect.getmodule(stage.compute)).encode())
+    h.update(code.encode())
+    h.update(inspect.getsource(stage.compute).encode())
     h.update(_params_json(stage.params).encode())
     for name in stage.inputs:
         p = paths[name]
@@ -116,12 +131,13 @@ def run(
         for o in s.outputs:
             paths[o] = out_dir / o
     reports = []
+    code = code_digest()
     for s in ordered[first : last + 1]:
         missing = [i for i in s.inputs if not paths[i].exists()]
         if missing:
             raise InvalidParameter(f"stage {s.name} needs {missing}; run the stages before it first (drop --from)")
         t0 = time.perf_counter()
-        key = cache_key(s, paths)
+        key = cache_key(s, paths, code)
         key_file = cache_dir / f"{s.name}.key"
         current = key_file.exists() and key_file.read_text() == key and all(paths[o].exists() for o in s.outputs)
         if current and not force:

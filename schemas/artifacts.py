@@ -90,7 +90,87 @@ DERIVATIVES = ArtifactSchema(
     per_joint=(Column("v.{joint}", F64, "rad/s", "smoothed joint velocity"),),
 )
 
-SCHEMAS = {s.file: s for s in (DEMOS, DERIVATIVES)}
+STR = pa.string()
+
+CANDIDATES = ArtifactSchema(
+    file="candidates.parquet",
+    columns=(
+        Column("demo", I32, "-", "the demo"),
+        Column("kind", STR, "-", "'begin' or 'end'"),
+        Column("t", F64, "s", "the candidate marker (refined in default mode)"),
+        Column("crossing_t", F64, "s", "the MSV threshold crossing it came from; NaN for a direction change"),
+        Column("scale", I32, "-", "threshold: 0 = c, 1 = c/4, 2 = c/16; -1 = direction change"),
+        Column("signal", STR, "-", "the MSV it was found on, and the tactile term"),
+    ),
+)
+
+MARKERS = ArtifactSchema(
+    file="markers.parquet",
+    columns=(
+        Column("demo", I32, "-", "the demo"),
+        Column("segment", I32, "-", "0, 1, ... in time order"),
+        Column("begin_t", F64, "s", "the chosen begin marker"),
+        Column("end_t", F64, "s", "the chosen end marker"),
+    ),
+)
+
+CHOICES = ArtifactSchema(
+    file="choices.parquet",
+    columns=(
+        Column("demo", I32, "-", "the demo"),
+        Column("choice", I32, "-", "index of the choice within its demo"),
+        Column("n_segments", I32, "-", "how many segments the choice holds"),
+        Column("markers", STR, "s", "its markers b1 e1 b2 e2 ... as text, seconds"),
+        Column("score", F64, "-", "its score (the sum of its comparisons)"),
+        Column("chosen", pa.bool_(), "-", "whether the demo kept it"),
+    ),
+)
+
+ALIGNMENT = ArtifactSchema(
+    file="alignment.parquet",
+    columns=(
+        Column("demo", I32, "-", "the demo"),
+        Column("knot", I32, "-", "knot index: 0 is the start, then b1, e1, ..., then the demo's end"),
+        Column("tau", F64, "s", "canonical time of the knot (the average over demos)"),
+        Column("t", F64, "s", "the demo's time of the knot; the warp tau -> t is the PCHIP through the knots"),
+    ),
+)
+
+ALIGNED = ArtifactSchema(
+    file="aligned.parquet",
+    columns=(
+        Column("demo", I32, "-", "the demo"),
+        Column("tau", F64, "s", "canonical time"),
+        Column("t", F64, "s", "the demo's time at tau (the warp)"),
+        Column("ee_x", F64, "m", "end effector at tau"),
+        Column("ee_y", F64, "m", "end effector at tau"),
+        Column("ee_z", F64, "m", "end effector at tau"),
+        Column("rel_x", F64, "m", "end effector minus the demo's object point"),
+        Column("rel_y", F64, "m", "end effector minus the object point"),
+        Column("rel_z", F64, "m", "end effector minus the object point"),
+        Column("speed", F64, "m/s", "end-effector speed at tau (0.2 s spline of the demo)"),
+    ),
+    per_joint=(Column("{joint}", F64, "rad", "joint angle at tau"),),
+)
+
+CANONICAL = ArtifactSchema(
+    file="canonical.parquet",
+    columns=(
+        Column("group", STR, "-", "'all', or 'point_k' for demos at one object point"),
+        Column("n_demos", I32, "-", "how many demos were averaged"),
+        Column("tau", F64, "s", "canonical time"),
+        Column("ee_x", F64, "m", "averaged end effector"),
+        Column("ee_y", F64, "m", "averaged end effector"),
+        Column("ee_z", F64, "m", "averaged end effector"),
+        Column("rel_x", F64, "m", "averaged end effector minus object point"),
+        Column("rel_y", F64, "m", "averaged end effector minus object point"),
+        Column("rel_z", F64, "m", "averaged end effector minus object point"),
+        Column("speed", F64, "m/s", "averaged end-effector speed profile"),
+    ),
+    per_joint=(Column("{joint}", F64, "rad", "averaged joint angle"),),
+)
+
+SCHEMAS = {s.file: s for s in (DEMOS, DERIVATIVES, CANDIDATES, MARKERS, CHOICES, ALIGNMENT, ALIGNED, CANONICAL)}
 
 
 def check_table(table: pa.Table, schema: ArtifactSchema, joint_names: list[str], file: str) -> None:

@@ -1,0 +1,185 @@
+"""Stage `align`: canonical timing and motion (thesis 5.3, SPEC section 6).
+
+Every chosen marker is averaged over all demos, and so is the demo length after the last end.
+Each demo's warp maps canonical time tau to demo time t: the PCHIP through the knots
+(0 -> 0), (average marker -> the demo's marker) and (average end -> the demo's end). PCHIP
+keeps the warp monotone (time never runs backwards, Fig 3-5). Every demo is resampled (PCHIP
+again) on the uniform canonical grid; demos at the same object point are averaged into one
+canonical motion, and all demos together into the dataset's. The end-effector speed (from the
+0.2 s spline of SPEC section 3) is aligned and averaged too: the canonical speed profile, whose peak
+shows whether the averaging kept the extrema (an average of paths that go in different
+directions would lose speed for a reason that has nothing to do with timing).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow as pa
+from scipy.interpolate import PchipInterpolator
+
+from pipelines.derivatives import velocities
+from pipelines.io import arrow_of
+from schemas.artifacts import ALIGNED, ALIGNMENT, CANONICAL
+from schemas.dataset import numpy_of
+from schemas.errors import InvalidParameter
+
+POSITION_COLUMNS = ("ee_x", "ee_y", "ee_z")
+SPEED_KNOTS = 0.2  # s: the thesis's velocity filter (SPEC section 3), so every path's speed is taken alike
+
+
+@dataclass(frozen=True)
+class AlignParams:
+    """grid_dt: canonical sample spacing [s] (thesis 0.01 s); same_point: demos whose object
+    points lie closer than this are at the same point and averaged together [m]; peak_knots
+    (beyond the thesis): the time of each segment's peak speed is a knot too, so that the
+    extrema of the demos coincide in canonical time and the average keeps them (the thesis
+    aligns the markers only, and a segment's peak drifts inside it from demo to demo)."""
+
+    grid_dt: float = 0.01
+    same_point: float = 0.005
+    peak_knots: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.grid_dt <= 0.1:
+            raise InvalidParameter(f"the 'grid_dt' parameter of align must be a float in (0, 0.1] s. Got {self.grid_dt!r} instead.")
+
+
+@dataclass
+class Warp:
+    """tau -> t of one demo: PCHIP through (tau_knots, t_knots), both strictly increasing [s]."""
+
+    tau_knots: np.ndarray
+    t_knots: np.ndarray
+
+    def __call__(self, tau: np.ndarray) -> np.ndarray:
+        return np.clip(PchipInterpolator(self.tau_knots, self.t_knots)(tau), self.t_knots[0], self.t_knots[-1])
+
+
+def average_knots(markers: dict[int, np.ndarray], lengths: dict[int, float]) -> np.ndarray:
+    """Canonical knots [s]: 0, the average of each marker, the average end of the demos."""
+    demos = sorted(markers)
+    m = np.stack([markers[d] for d in demos])
+    tail = np.mean([lengths[d] - markers[d][-1] for d in demos])
+    avg = m.mean(axis=0)
+    return np.concatenate([[0.0], avg, [avg[-1] + max(tail, 0.0)]])
+
+
+def warps(markers: dict[int, np.ndarray], lengths: dict[int, float]) -> tuple[np.ndarray, dict[int, Warp]]:
+    """The canonical knots and every demo's warp. markers: demo -> [b1, e1, ..., bN, eN] [s]."""
+    tau = average_knots(markers, lengths)
+    out = {}
+    for d, m in markers.items():
+        t = np.concatenate([[0.0], m, [lengths[d]]])
+        keep = np.concatenate([[True], np.diff(tau) > 1e-9]) & np.concatenate([[True], np.diff(t) > 1e-9])
+        out[d] = Warp(tau[keep], t[keep])
+    return tau, out
+
+
+def resample(t_demo: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """values (T, C) sampled at t_demo, evaluated at t by PCHIP (time-domain resampling)."""
+    return PchipInterpolator(t_demo, values, axis=0, extrapolate=False)(np.clip(t, t_demo[0], t_demo[-1]))
+
+
+def align(demos: pa.Table, markers: pa.Table, joint_names: list[str], params: AlignParams = AlignParams()) -> dict[str, tuple[pa.Table, dict]]:
+    """alignment, aligned and canonical tables of a dataset from its demos and chosen markers."""
+    col = {n: numpy_of(demos.column(n)) for n in demos.column_names if demos.schema.field(n).type != pa.string()}
+    mk = {n: numpy_of(markers.column(n)) for n in ("demo", "segment", "begin_t", "end_t")}
+    chosen: dict[int, np.ndarray] = {}
+    for d in np.unique(mk["demo"]):
+        rows = np.argsort(mk["segment"][mk["demo"] == d])
+        b, e = mk["begin_t"][mk["demo"] == d][rows], mk["end_t"][mk["demo"] == d][rows]
+        chosen[int(d)] = np.stack([b, e], axis=1).ravel()
+    lengths = {d: float(col["t"][col["demo"] == d].max()) for d in chosen}
+    if params.peak_knots:
+        chosen = {d: _with_peaks(col, d, m) for d, m in chosen.items()}
+    tau_knots, warp_of = warps(chosen, lengths)
+    tau = np.arange(0.0, tau_knots[-1] + 1e-9, params.grid_dt)
+    channels = list(joint_names) + list(POSITION_COLUMNS) + ["speed"]
+    point_cols = ("O_x", "O_y", "O_z")
+    aligned_parts: dict[str, list[np.ndarray]] = {k: [] for k in ["demo", "tau", "t", *channels, "rel_x", "rel_y", "rel_z"]}
+    per_demo = {}
+    for d in sorted(chosen):
+        rows = col["demo"] == d
+        t_demo = col["t"][rows]
+        t_of_tau = warp_of[d](tau)
+        ee_demo = np.stack([col[c][rows] for c in POSITION_COLUMNS], axis=1)
+        speed = np.linalg.norm(velocities(t_demo, ee_demo, SPEED_KNOTS), axis=1)
+        values = resample(t_demo, np.column_stack([col[c][rows] for c in channels[:-1]] + [speed]), t_of_tau)
+        O = np.array([col[c][rows][0] for c in point_cols])
+        per_demo[d] = (values, O)
+        aligned_parts["demo"].append(np.full(len(tau), d, np.int32))
+        aligned_parts["tau"].append(tau)
+        aligned_parts["t"].append(t_of_tau)
+        for j, c in enumerate(channels):
+            aligned_parts[c].append(values[:, j])
+        ee = values[:, len(joint_names) : len(joint_names) + 3]
+        for j, a in enumerate("xyz"):
+            aligned_parts[f"rel_{a}"].append(ee[:, j] - O[j])
+    aligned_schema = ALIGNED.arrow_schema(joint_names)
+    aligned = pa.Table.from_arrays([arrow_of(np.concatenate(aligned_parts[f.name]), f.type) for f in aligned_schema], schema=aligned_schema)
+
+    knot_rows: dict[str, list] = {"demo": [], "knot": [], "tau": [], "t": []}
+    for d, w in sorted(warp_of.items()):
+        for k, (a, b) in enumerate(zip(w.tau_knots, w.t_knots)):
+            knot_rows["demo"].append(d)
+            knot_rows["knot"].append(k)
+            knot_rows["tau"].append(float(a))
+            knot_rows["t"].append(float(b))
+    alignment_schema = ALIGNMENT.arrow_schema([])
+    alignment = pa.Table.from_arrays(
+        [arrow_of(np.asarray(knot_rows[f.name], np.int32 if f.type == pa.int32() else float), f.type) for f in alignment_schema],
+        schema=alignment_schema,
+    )
+
+    groups = _groups({d: O for d, (_, O) in per_demo.items()}, params.same_point)
+    canon_parts: dict[str, list] = {k: [] for k in ["group", "n_demos", "tau", *channels, "rel_x", "rel_y", "rel_z"]}
+    for name, members in groups:
+        stack = np.stack([per_demo[d][0] for d in members])
+        mean = stack.mean(axis=0)
+        rel = np.stack([per_demo[d][0][:, len(joint_names) : len(joint_names) + 3] - per_demo[d][1] for d in members]).mean(axis=0)
+        canon_parts["group"] += [name] * len(tau)
+        canon_parts["n_demos"].append(np.full(len(tau), len(members), np.int32))
+        canon_parts["tau"].append(tau)
+        for j, c in enumerate(channels):
+            canon_parts[c].append(mean[:, j])
+        for j, a in enumerate("xyz"):
+            canon_parts[f"rel_{a}"].append(rel[:, j])
+    canon_schema = CANONICAL.arrow_schema(joint_names)
+    canon_cols = []
+    for f in canon_schema:
+        if f.name == "group":
+            canon_cols.append(pa.array(canon_parts["group"], pa.string()))
+        else:
+            canon_cols.append(arrow_of(np.concatenate(canon_parts[f.name]), f.type))
+    canonical = pa.Table.from_arrays(canon_cols, schema=canon_schema)
+    meta = {"canonical_knots": tau_knots.tolist(), "grid_dt": params.grid_dt, "groups": {n: m for n, m in groups}}
+    return {ALIGNMENT.file: (alignment, meta), ALIGNED.file: (aligned, meta), CANONICAL.file: (canonical, meta)}
+
+
+def _with_peaks(col: dict, demo: int, markers: np.ndarray) -> np.ndarray:
+    """[b1, p1, e1, b2, p2, e2, ...]: each segment's time of peak speed added between its markers."""
+    rows = col["demo"] == demo
+    t = col["t"][rows]
+    speed = np.linalg.norm(velocities(t, np.stack([col[c][rows] for c in POSITION_COLUMNS], axis=1), SPEED_KNOTS), axis=1)
+    out = []
+    for b, e in markers.reshape(-1, 2):
+        inside = (t > b) & (t < e)
+        out += [b, float(t[inside][np.argmax(speed[inside])]) if inside.any() else 0.5 * (b + e), e]
+    return np.asarray(out)
+
+
+def _groups(points: dict[int, np.ndarray], same_point: float) -> list[tuple[str, list[int]]]:
+    """'all', then one group per object point shared by two or more demos."""
+    out = [("all", sorted(points))]
+    left = sorted(points)
+    k = 0
+    while left:
+        d = left.pop(0)
+        members = [d] + [e for e in left if np.linalg.norm(points[e] - points[d]) < same_point]
+        left = [e for e in left if e not in members]
+        if len(members) >= 2:
+            out.append((f"point_{k}", members))
+            k += 1
+    return out
