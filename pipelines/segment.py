@@ -37,15 +37,17 @@ from schemas.artifacts import CANDIDATES
 from schemas.dataset import numpy_of
 from schemas.errors import InvalidParameter
 
+JOINT_PROMINENCE = 0.05  # rad: a joint extremum counts when this prominent
 PEAK_PROMINENCE = 0.15  # a speed peak inside a segment counts when this prominent (fraction of its max)
 NOISE_FACTOR = 2.0  # the still speed floor is this times the median speed below c
 NOISE_PEAK = 25.0  # an extra scale's c*k must exceed this times the MSV of a still demo (speed: 5x)
 NOISE_QUANTILE = 0.1  # the still MSV: this quantile of the demo's MSV
 SCALE_STEP = 4.0  # each extra scale divides c and c*k by this (over-complete candidates)
 EDGE_LOW, EDGE_HIGH = 0.08, 0.75  # the part of a speed edge that is fitted (fractions of its peak)
-SOURCES = ("auto", "ee", "cmd_ee", "joint")
+SOURCES = ("auto", "ee", "cmd_ee", "joint", "ee+joint")
 TACTILE_TERMS = ("none", "thesis", "weighted")
 REFINE_FITS = ("speed", "position", "both")
+MSV_COLUMN = {"ee": "msv_ee", "cmd_ee": "msv_cmd_ee", "joint": "msv_joint"}
 MODES = ("default", "thesis")
 
 
@@ -64,7 +66,9 @@ class SegmentParams:
     refine_fit: 'speed' (invert the minimum-jerk speed edge), 'position' (fit the minimum-jerk
     position edge) or 'both' (each crossing yields both refined candidates: over-complete);
     dynamic_c: c from the previous local minimum (option); direction_change: add turning-rate
-    candidates (option); scales: how many thresholds (c, c/4, c/16, ...) feed the union of
+    candidates (option); joint_extrema: add the extrema of every joint angle while moving
+    (option; the Robonaut work used one joint's extremum, thesis 4.2); 'ee+joint' as source is
+    the weighted sum msv_ee + (mean msv_ee / mean msv_joint) msv_joint; scales: how many thresholds (c, c/4, c/16, ...) feed the union of
     candidates (None: 3 in default mode, 1 in thesis mode); merge_within: candidates of one
     kind closer than this are one [s]."""
 
@@ -77,6 +81,7 @@ class SegmentParams:
     refine_fit: str = "both"
     dynamic_c: bool = False
     direction_change: bool = False
+    joint_extrema: bool = False
     scales: int | None = None
     merge_within: float = 0.06
 
@@ -335,8 +340,20 @@ def merge_close(times: np.ndarray, crossing: np.ndarray, scale: np.ndarray, with
     return np.asarray(out_t), np.asarray(out_c), np.asarray(out_s, int)
 
 
-def segment_demo(t: np.ndarray, msv: np.ndarray, position: np.ndarray, velocity: np.ndarray, params: SegmentParams) -> Candidates:
-    """Candidates of one demo from its MSV (T,), positions (T, 3) [m] and velocities (T, 3) [m/s]."""
+def joint_extrema(t: np.ndarray, q: np.ndarray, msv: np.ndarray, c: float, prominence: float = JOINT_PROMINENCE) -> np.ndarray:
+    """Times [s] of the local extrema of each joint angle (T, n) [rad] while the MSV is above c."""
+    times = []
+    moving = msv > c
+    for j in range(q.shape[1]):
+        for sign in (1.0, -1.0):
+            peaks, _ = find_peaks(sign * q[:, j], prominence=prominence)
+            times += [t[k] for k in peaks if moving[k]]
+    return np.sort(np.asarray(times, float))
+
+
+def segment_demo(t: np.ndarray, msv: np.ndarray, position: np.ndarray, velocity: np.ndarray, params: SegmentParams, joints: np.ndarray | None = None) -> Candidates:
+    """Candidates of one demo from its MSV (T,), positions (T, 3) [m], velocities (T, 3) [m/s]
+    and, for the joint-extrema option, its joint angles (T, n) [rad]."""
     th = thresholds(msv, params.fallback_quantile)
     warnings = []
     if th.fallback:
@@ -375,8 +392,12 @@ def segment_demo(t: np.ndarray, msv: np.ndarray, position: np.ndarray, velocity:
             parts["ec"].append(crossing_e)
             parts["bs"].append(np.full(len(rb), scale))
             parts["es"].append(np.full(len(re), scale))
+    extra = []
     if params.direction_change:
-        turns = direction_changes(t, velocity, msv, th.c)
+        extra.append(direction_changes(t, velocity, msv, th.c))
+    if params.joint_extrema and joints is not None and joints.shape[1]:
+        extra.append(joint_extrema(t, joints, msv, th.c))
+    for turns in extra:
         for k in ("b", "e"):
             parts[k].append(turns)
         for k in ("bc", "ec"):
@@ -391,14 +412,22 @@ def segment_demo(t: np.ndarray, msv: np.ndarray, position: np.ndarray, velocity:
 
 def msv_signal(der: dict[str, np.ndarray], rows: np.ndarray, source: str, tactile: str, tactile_weight: float) -> np.ndarray:
     """The MSV of one demo: the source's squared speed plus the tactile term."""
-    base = {"ee": "msv_ee", "cmd_ee": "msv_cmd_ee", "joint": "msv_joint"}[source]
-    msv = der[base][rows].copy()
+    if source == "ee+joint":
+        ee, joint = der["msv_ee"][rows], der["msv_joint"][rows]
+        msv = ee + (ee.mean() / joint.mean() if joint.mean() > 0 else 0.0) * joint
+    else:
+        msv = der[MSV_COLUMN[source]][rows].copy()
     rate = der["tactile_rate"][rows]
     if tactile == "thesis":
         msv = msv + THESIS_TACTILE_FACTOR * rate
     elif tactile == "weighted":
         msv = msv + tactile_weight * rate**2
     return msv
+
+
+def read_joint_names(demos: pa.Table) -> list[str]:
+    """The joint columns of a demos table (those with an 'action.<joint>' twin)."""
+    return [n for n in demos.column_names if f"action.{n}" in demos.column_names]
 
 
 def resolve_source(params: SegmentParams, demos: dict[str, np.ndarray]) -> str:
@@ -414,13 +443,15 @@ def candidates(demos: pa.Table, derivatives_table: pa.Table, params: SegmentPara
     from pipelines.derivatives import tactile_weight
 
     d = {n: numpy_of(demos.column(n)) for n in ("demo", "t", "ee_x", "ee_y", "ee_z", "cmd_ee_x", "cmd_ee_y", "cmd_ee_z")}
+    joint_names = [n for n in (read_joint_names(demos) if params.joint_extrema else [])]
+    q_all = np.stack([numpy_of(demos.column(n)) for n in joint_names], axis=1) if joint_names else None
     der = {n: numpy_of(derivatives_table.column(n)) for n in derivatives_table.column_names if not n.startswith("v.")}
     source = resolve_source(params, d)
     prefix = "cmd_ee" if source == "cmd_ee" else "ee"
     position = np.stack([d[f"{prefix}_{a}"] for a in "xyz"], axis=1)
     velocity = np.stack([der[f"v_{prefix}_{a}"] for a in "xyz"], axis=1)
     ids = np.unique(d["demo"])
-    base = {"ee": "msv_ee", "cmd_ee": "msv_cmd_ee", "joint": "msv_joint"}[source]
+    base = MSV_COLUMN.get(source, "msv_ee")
     weight = tactile_weight(
         [float(der[base][d["demo"] == k].max()) for k in ids],
         [float((der["tactile_rate"][d["demo"] == k] ** 2).max()) for k in ids],
@@ -430,7 +461,7 @@ def candidates(demos: pa.Table, derivatives_table: pa.Table, params: SegmentPara
     for k in ids:
         rows = d["demo"] == k
         msv = msv_signal(der, rows, source, params.tactile_term, weight)
-        c = segment_demo(d["t"][rows], msv, position[rows], velocity[rows], params)
+        c = segment_demo(d["t"][rows], msv, position[rows], velocity[rows], params, q_all[rows] if q_all is not None else None)
         per_demo[int(k)] = {"c": c.thresholds.c, "ck": c.thresholds.ck, "fallback": c.thresholds.fallback}
         warnings += [f"demo {int(k)}: {w}" for w in c.warnings]
         if len(c.begins) == 0:

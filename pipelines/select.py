@@ -480,8 +480,29 @@ def _pearson_batch(x: np.ndarray, y: np.ndarray, n: np.ndarray) -> np.ndarray:
 # shared helpers
 
 
+def longest_chain(begins: np.ndarray, ends: np.ndarray) -> int:
+    """The most segments b1 < e1 < b2 < ... < eN that a demo's candidates can form.
+
+    Greedy (the earliest begin, then the earliest end after it, and so on) is optimal. For the
+    Mataric detector's paired candidates this is min(len(begins), len(ends)); refined or merged
+    candidates can pair less.
+    """
+    count, now, want_begin = 0, -math.inf, True
+    b, e = np.sort(begins), np.sort(ends)
+    while True:
+        pool = b if want_begin else e
+        later = pool[pool > now]
+        if not len(later):
+            return count
+        now = float(later[0])
+        if not want_begin:
+            count += 1
+        want_begin = not want_begin
+
+
 def _n_min(demos: list[DemoCandidates]) -> int:
-    return min(d.n_candidates for d in demos)
+    """N_min: the smallest number of candidate segments of any demo (as `longest_chain`)."""
+    return int(min(longest_chain(d.begins, d.ends) for d in demos))
 
 
 def _check_demos(demos: list[DemoCandidates]) -> None:
@@ -498,8 +519,8 @@ def _check_demos(demos: list[DemoCandidates]) -> None:
 def _sizes(demos: list[DemoCandidates], params: SelectParams) -> tuple[list[int], list[str]]:
     nmin = _n_min(demos)
     if nmin < 1:
-        empty = [d.demo for d in demos if d.n_candidates == 0]
-        raise InvalidParameter(f"every demo needs at least one candidate segment. Demos {empty} have none.")
+        empty = [d.demo for d in demos if longest_chain(d.begins, d.ends) == 0]
+        raise InvalidParameter(f"every demo needs at least one candidate segment (a begin before an end). Demos {empty} have none.")
     if params.n_segments is None:
         return [nmin], []
     if params.n_segments == "auto":

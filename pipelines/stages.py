@@ -138,12 +138,26 @@ def align_stage(inputs: dict[str, Path], params: AlignParams) -> dict[str, Outpu
     return {name: Output(table, meta) for name, (table, meta) in results.items()}
 
 
-def default_stages(mode: str = "default") -> list[Stage]:
-    """The DAG; `mode` ('default' or 'thesis') sets the time analysis of SPEC sections 4-5."""
+def default_params(mode: str = "default") -> tuple[SegmentParams, SelectParams, AlignParams]:
+    """The time analysis's parameters of a mode: 'thesis' (SPEC sections 4-6 exactly) or
+    'default' (ours: every beyond-thesis option that measurement showed better)."""
+    if mode == "thesis":
+        return SegmentParams(mode="thesis"), SelectParams(mode="thesis"), AlignParams(peak_knots=False)
+    return SegmentParams(), SelectParams(mode="default", n_segments="auto", joint=True), AlignParams()
+
+
+def default_stages(
+    mode: str = "default",
+    segment: SegmentParams | None = None,
+    selection: SelectParams | None = None,
+    alignment: AlignParams | None = None,
+) -> list[Stage]:
+    """The DAG; `mode` sets the time analysis, and explicit parameters override it."""
+    seg, sel, ali = default_params(mode)
     return [
         Stage("ingest", (DATASET,), (DEMOS.file,), ingest_stage, IngestParams()),
         Stage("derivatives", (DEMOS.file,), (DERIVATIVES.file,), derivatives_stage, DerivativesParams()),
-        Stage("segment", (DEMOS.file, DERIVATIVES.file), (CANDIDATES.file,), segment_stage, SegmentParams(mode=mode)),
-        Stage("select", (DEMOS.file, DERIVATIVES.file, CANDIDATES.file), (MARKERS.file, CHOICES.file), select_stage, SelectParams(mode=mode, n_segments="auto" if mode == "default" else None, joint=mode == "default")),
-        Stage("align", (DEMOS.file, MARKERS.file), (ALIGNMENT.file, ALIGNED.file, CANONICAL.file), align_stage, AlignParams()),
+        Stage("segment", (DEMOS.file, DERIVATIVES.file), (CANDIDATES.file,), segment_stage, segment or seg),
+        Stage("select", (DEMOS.file, DERIVATIVES.file, CANDIDATES.file), (MARKERS.file, CHOICES.file), select_stage, selection or sel),
+        Stage("align", (DEMOS.file, MARKERS.file), (ALIGNMENT.file, ALIGNED.file, CANONICAL.file), align_stage, alignment or ali),
     ]

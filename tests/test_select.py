@@ -351,6 +351,6 @@ def test_input_errors():
         select(demos[:1])
     with pytest.raises(InvalidParameter, match="'begins' must be sorted"):
         DemoCandidates(0, demos[0].t, demos[0].signal, [1.0, 0.5], [2.0])
-    with pytest.raises(InvalidParameter, match="no valid choice of 1 segments"):
+    with pytest.raises(InvalidParameter, match=r"at least one candidate segment \(a begin before an end\). Demos \[1\] have none"):
         d = demos[0]
         select([d, DemoCandidates(1, d.t, d.signal, [2.0], [1.0])])

@@ -1,0 +1,105 @@
+"""python -m bench.time_options: each option of the time analysis, on and off, on the same data.
+
+Every row runs the DAG on all six shipped datasets with one parameter changed from the default
+mode (or from the thesis mode), and sums the figures over the datasets: candidate recall and
+precision, chosen-marker F1 (+-50 ms, against the generator's ground truth), the mean of the
+datasets' correlations after alignment, and the worst canonical peak-speed ratio.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from pipelines.evaluate import time_figures
+from pipelines.metrics import EMPTY
+from pipelines.runner import run
+from pipelines.stages import default_params, default_stages
+
+ROOT = Path(__file__).resolve().parents[1]
+DATASETS = (
+    "leonardo_button_press",
+    "leonardo_button_press_3d",
+    "leonardo_slide",
+    "leonardo_swat",
+    "leonardo_ball_lift",
+    "panda_button_press",
+)
+
+
+def variants() -> list[tuple[str, str, dict]]:
+    seg, sel, ali = default_params("default")
+    tseg, tsel, tali = default_params("thesis")
+    return [
+        ("default (all chosen options)", "default", {}),
+        ("thesis mode (SPEC 4-6 exactly)", "thesis", {}),
+        ("thesis mode + our refinement", "thesis", {"segment": replace(tseg, refine=True)}),
+        ("default, refinement off", "default", {"segment": replace(seg, refine=False)}),
+        ("default, refine by speed edge only", "default", {"segment": replace(seg, refine_fit="speed")}),
+        ("default, one threshold scale", "default", {"segment": replace(seg, scales=1)}),
+        ("default + dynamic c", "default", {"segment": replace(seg, dynamic_c=True)}),
+        ("default + direction-change candidates", "default", {"segment": replace(seg, direction_change=True)}),
+        ("default + joint-extrema candidates", "default", {"segment": replace(seg, joint_extrema=True)}),
+        ("default, MSV of measured end effector", "default", {"segment": replace(seg, source="ee")}),
+        ("default, MSV of joints", "default", {"segment": replace(seg, source="joint")}),
+        ("default, weighted joint + end-effector MSV", "default", {"segment": replace(seg, source="ee+joint")}),
+        ("default + weighted tactile term", "default", {"segment": replace(seg, tactile="weighted")}),
+        ("default + thesis tactile term", "default", {"segment": replace(seg, tactile="thesis")}),
+        ("default, summed ranking (not joint)", "default", {"selection": replace(sel, joint=False)}),
+        ("default, no warp cost", "default", {"selection": replace(sel, warp_weight=0.0)}),
+        ("default, no coverage reward", "default", {"selection": replace(sel, coverage_weight=0.0)}),
+        ("default, N = N_min (no size search)", "default", {"selection": replace(sel, n_segments=None)}),
+        ("default, no peak knots", "default", {"alignment": replace(ali, peak_knots=False)}),
+    ]
+
+
+def evaluate(mode: str, overrides: dict, work: Path) -> dict:
+    cand, chosen, corr, ratios = EMPTY, EMPTY, [], []
+    for name in DATASETS:
+        out = work / name
+        run(default_stages(mode, **overrides), ROOT / "datasets" / name, out, force=True)
+        f = time_figures(out, ROOT / "datasets" / name)
+        cand, chosen = cand + f.candidates, chosen + f.chosen
+        corr.append(f.correlation_after)
+        ratios.append(f.peak_speed_canonical / f.peak_speed_demos_mean)
+    return {
+        "cand_recall": cand.recall,
+        "cand_precision": cand.precision,
+        "f1": chosen.f1,
+        "corr": sum(corr) / len(corr),
+        "worst_peak": max(ratios, key=lambda r: abs(1 - r)),
+    }
+
+
+def rows(verbose: bool = False) -> list[tuple[str, str, str]]:
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, mode, overrides in variants():
+            t0 = time.perf_counter()
+            r = evaluate(mode, overrides, Path(tmp) / "run")
+            out.append(
+                (
+                    label,
+                    f"cand R {r['cand_recall']:.3f} P {r['cand_precision']:.3f} | chosen F1 {r['f1']:.3f} | corr {r['corr']:.3f} | worst peak ratio {r['worst_peak']:.2f}",
+                    f"{time.perf_counter() - t0:.1f} s",
+                )
+            )
+            if verbose:
+                print(*out[-1], sep="  ", flush=True)
+    return out
+
+
+def main() -> int:
+    table = rows(verbose="-v" in sys.argv)
+    width = max(len(r[0]) for r in table)
+    print(f"{'time analysis, 6 datasets'.ljust(width)}  figures (tolerance 50 ms)")
+    for name, measured, extra in table:
+        print(f"{name.ljust(width)}  {measured}  ({extra})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
