@@ -45,12 +45,30 @@ def bench_ingest() -> list[tuple[str, str, str]]:
     ]
 
 
-def main() -> int:
-    rows = bench_ingest()
-    width = max(len(r[0]) for r in rows)
-    print(f"{'benchmark'.ljust(width)}  {'measured':<28}  goal / baseline")
-    for name, measured, goal in rows:
-        print(f"{name.ljust(width)}  {measured:<28}  {goal}")
+SECTIONS = (
+    ("ingest", "bench.__main__", "bench_ingest"),
+    ("marker selection: fast exact search beside brute force", "bench.selection", "rows"),
+    ("time analysis: ours beside ruptures, plain averaging and DBA", "bench.time_baselines", "rows"),
+    ("time analysis: each option on and off", "bench.time_options", "rows"),
+    ("real recordings: segmentation against the labels", "bench.real_segmentation", "rows"),
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """python -m bench [SECTION ...]: every section (or those whose title holds a word given)."""
+    import importlib
+
+    words = sys.argv[1:] if argv is None else argv
+    for title, module, function in SECTIONS:
+        if words and not any(w in title for w in words):
+            continue
+        t0 = time.perf_counter()
+        rows = getattr(importlib.import_module(module), function)()
+        width = max(len(r[0]) for r in rows)
+        print(f"\n== {title} ({time.perf_counter() - t0:.0f} s)")
+        print(f"{'benchmark'.ljust(width)}  {'measured':<28}  goal / baseline")
+        for name, measured, goal in rows:
+            print(f"{name.ljust(width)}  {measured:<28}  {goal}", flush=True)
     return 0
 
 

@@ -18,6 +18,7 @@ from pipelines.evaluate import time_figures
 from pipelines.metrics import EMPTY
 from pipelines.runner import run
 from pipelines.stages import default_params, default_stages
+from schemas.errors import SkillError
 
 ROOT = Path(__file__).resolve().parents[1]
 DATASETS = (
@@ -30,8 +31,12 @@ DATASETS = (
 )
 
 
+BENCH_MAX_NODES = 200_000  # the exact joint search gives up past this (many extra candidates)
+
+
 def variants() -> list[tuple[str, str, dict]]:
     seg, sel, ali = default_params("default")
+    sel = replace(sel, max_nodes=BENCH_MAX_NODES)
     tseg, tsel, tali = default_params("thesis")
     return [
         ("default (all chosen options)", "default", {}),
@@ -57,6 +62,7 @@ def variants() -> list[tuple[str, str, dict]]:
 
 
 def evaluate(mode: str, overrides: dict, work: Path) -> dict:
+    overrides = {"selection": replace(default_params(mode)[1], max_nodes=BENCH_MAX_NODES), **overrides}
     cand, chosen, corr, ratios = EMPTY, EMPTY, [], []
     for name in DATASETS:
         out = work / name
@@ -79,7 +85,13 @@ def rows(verbose: bool = False) -> list[tuple[str, str, str]]:
     with tempfile.TemporaryDirectory() as tmp:
         for label, mode, overrides in variants():
             t0 = time.perf_counter()
-            r = evaluate(mode, overrides, Path(tmp) / "run")
+            try:
+                r = evaluate(mode, overrides, Path(tmp) / "run")
+            except SkillError as exc:  # e.g. the exact joint search gave up on too many candidates
+                out.append((label, f"failed: {str(exc).splitlines()[0][:100]}", f"{time.perf_counter() - t0:.1f} s"))
+                if verbose:
+                    print(*out[-1], sep="  ", flush=True)
+                continue
             out.append(
                 (
                     label,

@@ -35,11 +35,14 @@ class AlignParams:
     points lie closer than this are at the same point and averaged together [m]; peak_knots
     (beyond the thesis): the time of each segment's peak speed is a knot too, so that the
     extrema of the demos coincide in canonical time and the average keeps them (the thesis
-    aligns the markers only, and a segment's peak drifts inside it from demo to demo)."""
+    aligns the markers only, and a segment's peak drifts inside it from demo to demo);
+    closest_knots: the time the hand passes closest to the object inside a segment is a knot
+    too (the strike of a swat), where every demo has one."""
 
     grid_dt: float = 0.01
     same_point: float = 0.005
     peak_knots: bool = True
+    closest_knots: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 < self.grid_dt <= 0.1:
@@ -93,7 +96,9 @@ def align(demos: pa.Table, markers: pa.Table, joint_names: list[str], params: Al
         chosen[int(d)] = np.stack([b, e], axis=1).ravel()
     lengths = {d: float(col["t"][col["demo"] == d].max()) for d in chosen}
     if params.peak_knots:
-        chosen = {d: _with_peaks(col, d, m) for d, m in chosen.items()}
+        inner = {d: _inner_knots(col, d, m, params.closest_knots) for d, m in chosen.items()}
+        if len({len(v) for v in inner.values()}) == 1:  # the same knots in every demo, or none
+            chosen = inner
     tau_knots, warp_of = warps(chosen, lengths)
     tau = np.arange(0.0, tau_knots[-1] + 1e-9, params.grid_dt)
     channels = list(joint_names) + list(POSITION_COLUMNS) + ["speed"]
@@ -158,15 +163,27 @@ def align(demos: pa.Table, markers: pa.Table, joint_names: list[str], params: Al
     return {ALIGNMENT.file: (alignment, meta), ALIGNED.file: (aligned, meta), CANONICAL.file: (canonical, meta)}
 
 
-def _with_peaks(col: dict, demo: int, markers: np.ndarray) -> np.ndarray:
-    """[b1, p1, e1, b2, p2, e2, ...]: each segment's time of peak speed added between its markers."""
+def _inner_knots(col: dict, demo: int, markers: np.ndarray, closest: bool) -> np.ndarray:
+    """Each segment's markers with knots inside it: the time of its peak speed and, when
+    `closest`, the time the hand passes closest to the object point (a swat's strike) unless
+    that is at the segment's edge (a press ends on the button: its marker is that knot)."""
     rows = col["demo"] == demo
     t = col["t"][rows]
-    speed = np.linalg.norm(velocities(t, np.stack([col[c][rows] for c in POSITION_COLUMNS], axis=1), SPEED_KNOTS), axis=1)
-    out = []
+    x = np.stack([col[c][rows] for c in POSITION_COLUMNS], axis=1)
+    O = np.array([col[f"O_{a}"][rows][0] for a in "xyz"])
+    speed = np.linalg.norm(velocities(t, x, SPEED_KNOTS), axis=1)
+    out: list[float] = []
     for b, e in markers.reshape(-1, 2):
-        inside = (t > b) & (t < e)
-        out += [b, float(t[inside][np.argmax(speed[inside])]) if inside.any() else 0.5 * (b + e), e]
+        inside = np.nonzero((t > b) & (t < e))[0]
+        knots = [b]
+        if len(inside):
+            knots.append(float(t[inside[np.argmax(speed[inside])]]))
+            if closest and np.all(np.isfinite(O)):
+                k = inside[np.argmin(np.linalg.norm(x[inside] - O, axis=1))]
+                margin = 0.15 * (e - b)
+                if b + margin < t[k] < e - margin:
+                    knots.append(float(t[k]))
+        out += sorted(set(knots)) + [e]
     return np.asarray(out)
 
 

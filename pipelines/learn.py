@@ -16,6 +16,21 @@ from schemas.errors import EXIT_BAD_INPUT, SkillError
 DEFAULT_DATASET = Path("datasets/leonardo_button_press")
 
 
+def collected_warnings(stages, out: Path) -> list[str]:
+    """Every distinct warning the stages stored in their artifacts' metadata, in stage order."""
+    from pipelines.io import read_metadata
+
+    seen: list[str] = []
+    for stage in stages:
+        for name in stage.outputs:
+            path = out / name
+            if path.exists():
+                for w in read_metadata(path).get("warnings", []):
+                    if w not in seen:
+                        seen.append(w)
+    return seen
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipelines.learn", description=__doc__)
     parser.add_argument("dataset", nargs="?", type=Path, default=DEFAULT_DATASET, help="LeRobot v3.0 demo dataset folder")
@@ -23,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--from", dest="start", default=None, help="first stage to run")
     parser.add_argument("--until", dest="stop", default=None, help="last stage to run")
     parser.add_argument("--force", action="store_true", help="recompute even cached stages")
+    parser.add_argument("--mode", choices=("default", "thesis"), default="default", help="time analysis: ours (default) or the thesis's exactly")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     from pipelines.runner import run
@@ -37,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         out.mkdir(parents=True, exist_ok=True)
-        reports = run(default_stages(), dataset, out, args.start, args.stop, args.force)
+        stages = default_stages(args.mode)
+        reports = run(stages, dataset, out, args.start, args.stop, args.force)
     except SkillError as exc:
         lines = str(exc).splitlines() or [type(exc).__name__]
         for line in lines:
@@ -46,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"error: {exc.filename or out}: {exc.strerror or exc} (is the output folder writable?)", file=sys.stderr)
         return EXIT_BAD_INPUT
+    for line in collected_warnings(stages, out):
+        print(f"warning: {line}", file=sys.stderr)
     ran = sum(r.status == "ran" for r in reports)
     print(f"learned {name}: {len(reports)} stages ({ran} ran, {len(reports) - ran} cached) in {time.perf_counter() - t0:.2f} s -> {out}/")
     return 0

@@ -37,6 +37,9 @@ from schemas.artifacts import CANDIDATES
 from schemas.dataset import numpy_of
 from schemas.errors import InvalidParameter
 
+STILL_SPEED = 0.005  # m/s: a demo whose end effector never moves faster never moves
+STILL_FRACTION = 0.1  # a demo whose peak speed is below this fraction of the demos' median never moves
+DIP_DEPTH = 0.25  # an MSV dip counts when below this fraction of its lower neighbouring peak
 JOINT_PROMINENCE = 0.05  # rad: a joint extremum counts when this prominent
 PEAK_PROMINENCE = 0.15  # a speed peak inside a segment counts when this prominent (fraction of its max)
 NOISE_FACTOR = 2.0  # the still speed floor is this times the median speed below c
@@ -67,7 +70,9 @@ class SegmentParams:
     position edge) or 'both' (each crossing yields both refined candidates: over-complete);
     dynamic_c: c from the previous local minimum (option); direction_change: add turning-rate
     candidates (option); joint_extrema: add the extrema of every joint angle while moving
-    (option; the Robonaut work used one joint's extremum, thesis 4.2); 'ee+joint' as source is
+    (option; the Robonaut work used one joint's extremum, thesis 4.2); speed_dips: add an end
+    and a begin at every deep dip of the MSV that stays above c (a motion that slows without
+    stopping, like a reach that turns into a grasp; None: on in default mode); 'ee+joint' as source is
     the weighted sum msv_ee + (mean msv_ee / mean msv_joint) msv_joint; scales: how many thresholds (c, c/4, c/16, ...) feed the union of
     candidates (None: 3 in default mode, 1 in thesis mode); merge_within: candidates of one
     kind closer than this are one [s]."""
@@ -82,6 +87,7 @@ class SegmentParams:
     dynamic_c: bool = False
     direction_change: bool = False
     joint_extrema: bool = False
+    speed_dips: bool | None = None
     scales: int | None = None
     merge_within: float = 0.06
 
@@ -96,6 +102,10 @@ class SegmentParams:
             raise InvalidParameter(f"the 'refine_fit' parameter of segment must be one of {list(REFINE_FITS)}. Got {self.refine_fit!r} instead.")
         if not 0.0 < self.fallback_quantile < 1.0:
             raise InvalidParameter(f"the 'fallback_quantile' parameter of segment must be a float in (0, 1). Got {self.fallback_quantile!r} instead.")
+
+    @property
+    def dips(self) -> bool:
+        return (self.mode == "default") if self.speed_dips is None else self.speed_dips
 
     @property
     def tactile_term(self) -> str:
@@ -340,6 +350,18 @@ def merge_close(times: np.ndarray, crossing: np.ndarray, scale: np.ndarray, with
     return np.asarray(out_t), np.asarray(out_c), np.asarray(out_s, int)
 
 
+def speed_dips(t: np.ndarray, msv: np.ndarray, c: float, depth: float = DIP_DEPTH) -> np.ndarray:
+    """Times [s] of local minima of the MSV above c that fall below `depth` times the lower of
+    the two peaks around them (in MSV, a quarter is half the speed)."""
+    peaks, _ = find_peaks(msv)
+    out = []
+    for left, right in zip(peaks[:-1], peaks[1:]):
+        k = left + int(np.argmin(msv[left : right + 1]))
+        if msv[k] > c and msv[k] < depth * min(msv[left], msv[right]):
+            out.append(t[k])
+    return np.asarray(out, float)
+
+
 def joint_extrema(t: np.ndarray, q: np.ndarray, msv: np.ndarray, c: float, prominence: float = JOINT_PROMINENCE) -> np.ndarray:
     """Times [s] of the local extrema of each joint angle (T, n) [rad] while the MSV is above c."""
     times = []
@@ -395,6 +417,8 @@ def segment_demo(t: np.ndarray, msv: np.ndarray, position: np.ndarray, velocity:
     extra = []
     if params.direction_change:
         extra.append(direction_changes(t, velocity, msv, th.c))
+    if params.dips:
+        extra.append(speed_dips(t, msv, th.c))
     if params.joint_extrema and joints is not None and joints.shape[1]:
         extra.append(joint_extrema(t, joints, msv, th.c))
     for turns in extra:
@@ -458,8 +482,15 @@ def candidates(demos: pa.Table, derivatives_table: pa.Table, params: SegmentPara
     )
     rows_out: dict[str, list] = {"demo": [], "kind": [], "t": [], "crossing_t": [], "scale": []}
     per_demo, warnings = {}, []
+    peaks = {int(k): float(np.sqrt(np.max(der[base][d["demo"] == k]))) if source != "joint" else np.inf for k in ids}
+    typical = float(np.median(list(peaks.values())))
     for k in ids:
         rows = d["demo"] == k
+        if peaks[int(k)] < STILL_SPEED or peaks[int(k)] < STILL_FRACTION * typical:
+            warnings.append(
+                f"demo {int(k)} never moves (peak speed {peaks[int(k)]:.4f} m/s, the demos' median {typical:.4f} m/s): left out"
+            )
+            continue
         msv = msv_signal(der, rows, source, params.tactile_term, weight)
         c = segment_demo(d["t"][rows], msv, position[rows], velocity[rows], params, q_all[rows] if q_all is not None else None)
         per_demo[int(k)] = {"c": c.thresholds.c, "ck": c.thresholds.ck, "fallback": c.thresholds.fallback}
