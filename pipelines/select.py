@@ -76,6 +76,7 @@ from scipy.interpolate import PchipInterpolator
 from schemas.errors import InvalidParameter
 
 MODES = ["default", "thesis"]
+JOINT_MAX_CHOICES = 20_000  # valid choices of one demo above which the joint search is not tried (memory)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -158,7 +159,7 @@ class SelectParams:
     n_segments: int | str | None = None
     segment_cost: float = 0.5
     top_k: int = 5
-    max_nodes: int = 2_000_000
+    max_nodes: int = 200_000
     coverage_weight: float = 2.0
 
     def __post_init__(self) -> None:
@@ -870,10 +871,23 @@ def _default(demos: list[DemoCandidates], params: SelectParams, brute: bool) -> 
                 raise _no_choice_error(demos, n)
             continue
         stats = {"valid_choices": float(sum(_counts(iv.comp, n)[1] for iv in ivs))}
-        if params.joint:
-            ranked, obj, nodes = _default_joint(demos, ivs, sims, n, params, brute)
-            if nodes is not None:
-                stats["bnb_nodes"] = float(nodes)
+        joint = params.joint
+        largest = max(_counts(iv.comp, n)[1] for iv in ivs)
+        if joint and not brute and largest > JOINT_MAX_CHOICES:
+            warnings.append(
+                f"N = {n}: a demo has {int(largest)} valid choices (> {JOINT_MAX_CHOICES}); the joint search would not fit in memory, "
+                "so the per-demo summed ranking chose instead"
+            )
+            joint = False
+        if joint:
+            try:
+                ranked, obj, nodes = _default_joint(demos, ivs, sims, n, params, brute)
+            except InvalidParameter as exc:
+                warnings.append(f"N = {n}: {exc}; the per-demo summed ranking chose instead")
+                ranked, obj = _default_per_demo(demos, ivs, sims, n, params, brute)
+            else:
+                if nodes is not None:
+                    stats["bnb_nodes"] = float(nodes)
         else:
             ranked, obj = _default_per_demo(demos, ivs, sims, n, params, brute)
         results[n] = (ranked, obj, stats)
