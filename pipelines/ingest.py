@@ -37,10 +37,20 @@ from pipelines.io import arrow_of
 class IngestParams:
     """approach_fraction: the object point is taken from frames before the hand's distance to
     the object first falls below this fraction of its distance at the demo's start (in (0, 1]);
-    min_object_frames: fewer usable frames than this falls back to every tracked frame."""
+    min_object_frames: fewer usable frames than this falls back to every tracked frame;
+    touch: refine the point by touch: where the hand rests on the object (tactile contact while
+    the end effector is still, first contact only), its forward kinematics is the contact
+    point, far more precise than ~10 Hz vision with up to 0.5 in of noise; touch_agreement: the
+    touch point is used only when it lies this close to the vision estimate [m];
+    still_fraction: 'still' means slower than this fraction of the demo's peak speed;
+    min_touch_frames: the fewest still contact frames that make a touch."""
 
     approach_fraction: float = 0.25
     min_object_frames: int = 3
+    touch: bool = True
+    touch_agreement: float = 0.03
+    still_fraction: float = 0.05
+    min_touch_frames: int = 6
 
     def __post_init__(self) -> None:
         if not 0.0 < self.approach_fraction <= 1.0:
@@ -58,6 +68,7 @@ class Ingested:
     joint_names: list[str]
     fps: float
     kind: str
+    object_sources: dict[int, str] = None  # demo -> 'touch' or 'vision': where its object point came from
 
 
 def robot_for(root: Path, info: dict) -> RobotModel:
@@ -80,6 +91,35 @@ def object_point(ee: np.ndarray, env: np.ndarray, params: IngestParams) -> np.nd
     if usable.sum() < params.min_object_frames:
         usable = tracked
     return np.median(xyz[usable], axis=0)
+
+
+def touch_point(t: np.ndarray, ee: np.ndarray, tactile: np.ndarray, params: IngestParams) -> np.ndarray | None:
+    """Where the hand first rests on the object (3,) [m], or None without a clear touch.
+
+    Contact: the tactile signal above its resting level by a quarter of its range (and the
+    range clearly above the noise); still: the end effector slower than `still_fraction` of
+    its peak speed. The first run of still contact frames gives the median hand position.
+    """
+    if not np.all(np.isfinite(tactile)) or len(t) < 3:
+        return None
+    rest = float(np.quantile(tactile, 0.1))
+    top = float(np.max(tactile))
+    noise = float(np.std(tactile[tactile <= np.quantile(tactile, 0.5)])) + 1.0
+    if top - rest < 10.0 * noise:
+        return None
+    contact = tactile > rest + 0.25 * (top - rest)
+    speed = np.linalg.norm(np.gradient(ee, t, axis=0), axis=1)
+    from scipy.ndimage import uniform_filter1d
+
+    speed = uniform_filter1d(speed, size=9)  # the raw differences of quantised joints are noisy
+    still = speed < params.still_fraction * float(np.max(speed))
+    touching = contact & still
+    if touching.sum() < params.min_touch_frames:
+        return None
+    idx = np.nonzero(touching)[0]
+    runs = np.split(idx, np.nonzero(np.diff(idx) > 1)[0] + 1)
+    first = next((r for r in runs if len(r) >= params.min_touch_frames), None)
+    return None if first is None else np.median(ee[first], axis=0)
 
 
 def ingest(root: Path, params: IngestParams = IngestParams()) -> Ingested:
@@ -111,10 +151,16 @@ def ingest(root: Path, params: IngestParams = IngestParams()) -> Ingested:
     obj = np.where(object_tracked(env)[:, None], env[:, :3], np.nan)
     O = np.empty((n, 3))
     t = np.empty(n)
+    sources: dict[int, str] = {}
     for demo in frames.demos():
         rows = frames.episode == demo
-        O[rows] = object_point(ee[rows], env[rows], params)
         t[rows] = frames.timestamp[rows] - frames.timestamp[rows][0]
+        seen = object_point(ee[rows], env[rows], params)
+        touched = touch_point(t[rows], ee[rows], tactile[rows], params) if params.touch else None
+        if touched is not None and np.all(np.isfinite(seen)) and np.linalg.norm(touched - seen) <= params.touch_agreement:
+            O[rows], sources[demo] = touched, "touch"
+        else:
+            O[rows], sources[demo] = seen, "vision"
     columns = {"demo": frames.episode.astype(np.int32), "t": t}
     for j, name in enumerate(joint_names):
         columns[name] = q[:, j]
@@ -134,4 +180,4 @@ def ingest(root: Path, params: IngestParams = IngestParams()) -> Ingested:
     if any(np.isnan(O[frames.episode == d]).all() for d in frames.demos()) and kind == "joint":
         missing = [d for d in frames.demos() if np.isnan(O[frames.episode == d]).all()]
         raise InvalidDataset([Problem(str(root), "no object point could be derived", demo=d, feature=ENVIRONMENT_STATE) for d in missing])
-    return Ingested(table, str(info.get("robot_type")), joint_names, float(info["fps"]), kind)
+    return Ingested(table, str(info.get("robot_type")), joint_names, float(info["fps"]), kind, sources)

@@ -14,12 +14,27 @@ import pyarrow.parquet as pq
 
 from pipelines.align import AlignParams, align
 from pipelines.derivatives import DerivativesParams, derivatives
+from pipelines.fit import skill_metadata
 from pipelines.ingest import IngestParams, ingest
+from pipelines.objectivity import objectivity
 from pipelines.io import arrow_of, read_metadata
 from pipelines.runner import DATASET, Output, Stage
 from pipelines.segment import SegmentParams, candidates
 from pipelines.select import DemoCandidates, SelectParams, select
-from schemas.artifacts import ALIGNED, ALIGNMENT, CANDIDATES, CANONICAL, CHOICES, DEMOS, DERIVATIVES, MARKERS
+from schemas.artifacts import (
+    ALIGNED,
+    ALIGNMENT,
+    CANDIDATES,
+    CANONICAL,
+    CHOICES,
+    DEMOS,
+    DERIVATIVES,
+    MARKERS,
+    OBJECTIVITY,
+    SKILL_EXEMPLARS,
+    SKILL_OBJECTIVITY,
+    SKILL_TIMING,
+)
 from schemas.dataset import numpy_of
 from schemas.errors import InvalidInput, Problem
 
@@ -36,6 +51,7 @@ def ingest_stage(inputs: dict[str, Path], params: IngestParams) -> dict[str, Out
         "fps": result.fps,
         "kind": result.kind,
         "dataset": Path(inputs[DATASET]).name,
+        "object_point_source": {str(k): v for k, v in (result.object_sources or {}).items()},
     }
     return {DEMOS.file: Output(result.table, metadata)}
 
@@ -138,6 +154,21 @@ def align_stage(inputs: dict[str, Path], params: AlignParams) -> dict[str, Outpu
     return {name: Output(table, meta) for name, (table, meta) in results.items()}
 
 
+def objectivity_stage(inputs: dict[str, Path], params: None) -> dict[str, Output]:
+    table, meta = objectivity(_read(inputs[ALIGNED.file]))
+    return {OBJECTIVITY.file: Output(table, meta)}
+
+
+def fit_stage(inputs: dict[str, Path], params: None) -> dict[str, Output]:
+    meta = skill_metadata(_read(inputs[DEMOS.file]), read_metadata(inputs[DEMOS.file]), inputs[DATASET])
+    meta["alignment"] = read_metadata(inputs[ALIGNED.file])
+    return {
+        SKILL_EXEMPLARS.file: Output(_read(inputs[ALIGNED.file]), meta),
+        SKILL_OBJECTIVITY.file: Output(_read(inputs[OBJECTIVITY.file]), read_metadata(inputs[OBJECTIVITY.file])),
+        SKILL_TIMING.file: Output(_read(inputs[ALIGNMENT.file]), read_metadata(inputs[ALIGNMENT.file])),
+    }
+
+
 def default_params(mode: str = "default") -> tuple[SegmentParams, SelectParams, AlignParams]:
     """The time analysis's parameters of a mode: 'thesis' (SPEC sections 4-6 exactly) or
     'default' (ours: every beyond-thesis option that measurement showed better)."""
@@ -160,4 +191,11 @@ def default_stages(
         Stage("segment", (DEMOS.file, DERIVATIVES.file), (CANDIDATES.file,), segment_stage, segment or seg),
         Stage("select", (DEMOS.file, DERIVATIVES.file, CANDIDATES.file), (MARKERS.file, CHOICES.file), select_stage, selection or sel),
         Stage("align", (DEMOS.file, MARKERS.file), (ALIGNMENT.file, ALIGNED.file, CANONICAL.file), align_stage, alignment or ali),
+        Stage("objectivity", (ALIGNED.file,), (OBJECTIVITY.file,), objectivity_stage),
+        Stage(
+            "fit",
+            (DATASET, DEMOS.file, ALIGNED.file, ALIGNMENT.file, OBJECTIVITY.file),
+            (SKILL_EXEMPLARS.file, SKILL_OBJECTIVITY.file, SKILL_TIMING.file),
+            fit_stage,
+        ),
     ]

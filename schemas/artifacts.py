@@ -170,7 +170,50 @@ CANONICAL = ArtifactSchema(
     per_joint=(Column("{joint}", F64, "rad", "averaged joint angle"),),
 )
 
-SCHEMAS = {s.file: s for s in (DEMOS, DERIVATIVES, CANDIDATES, MARKERS, CHOICES, ALIGNMENT, ALIGNED, CANONICAL)}
+OBJECTIVITY = ArtifactSchema(
+    file="objectivity.parquet",
+    columns=(
+        Column("tau", F64, "s", "canonical time"),
+        Column("sigma_abs", F64, "m", "spread of the demos' end effectors in the robot base frame"),
+        Column("sigma_obj", F64, "m", "spread in the object frame (end effector minus object point)"),
+        Column("upsilon", F64, "-", "objectivity sigma_abs / (sigma_abs + sigma_obj), in [0, 1]"),
+        Column("upsilon_var", F64, "-", "the same with variances: sigma_abs^2 / (sigma_abs^2 + sigma_obj^2)"),
+    ),
+)
+
+SKILL_EXEMPLARS = ArtifactSchema(
+    file="skill/exemplars.parquet",
+    columns=ALIGNED.columns,
+    per_joint=ALIGNED.per_joint,
+)
+SKILL_OBJECTIVITY = ArtifactSchema(file="skill/objectivity.parquet", columns=OBJECTIVITY.columns)
+SKILL_TIMING = ArtifactSchema(file="skill/timing.parquet", columns=ALIGNMENT.columns)
+
+PLAN = ArtifactSchema(
+    file="plan.parquet",
+    columns=(
+        Column("tau", F64, "s", "canonical time"),
+        Column("t", F64, "s", "the plan's own time (marker times interpolated over the object point)"),
+        Column("ee_x", F64, "m", "forward kinematics of the plan's joints"),
+        Column("ee_y", F64, "m", "forward kinematics of the plan's joints"),
+        Column("ee_z", F64, "m", "forward kinematics of the plan's joints"),
+        Column("x_abs_x", F64, "m", "FK of the joint RBF: the absolute-frame path"),
+        Column("x_abs_y", F64, "m", "absolute-frame path"),
+        Column("x_abs_z", F64, "m", "absolute-frame path"),
+        Column("x_obj_x", F64, "m", "the objective RBF's path plus the object point"),
+        Column("x_obj_y", F64, "m", "object-frame path"),
+        Column("x_obj_z", F64, "m", "object-frame path"),
+        Column("x_final_x", F64, "m", "the blend x_abs + upsilon (x_obj - x_abs): the IK's target"),
+        Column("x_final_y", F64, "m", "blended path"),
+        Column("x_final_z", F64, "m", "blended path"),
+        Column("upsilon", F64, "-", "the blend weight used"),
+        Column("ik_residual", F64, "m", "|FK(joints) - x_final| per frame"),
+        Column("reachable", pa.bool_(), "-", "the frame's residual is within the IK's unreachable bound"),
+    ),
+    per_joint=(Column("{joint}", F64, "rad", "the plan's joint angle (IK result)"), Column("rbf.{joint}", F64, "rad", "the joint RBF's angle")),
+)
+
+SCHEMAS = {s.file: s for s in (DEMOS, DERIVATIVES, CANDIDATES, MARKERS, CHOICES, ALIGNMENT, ALIGNED, CANONICAL, OBJECTIVITY, SKILL_EXEMPLARS, SKILL_OBJECTIVITY, SKILL_TIMING, PLAN)}
 
 
 def check_table(table: pa.Table, schema: ArtifactSchema, joint_names: list[str], file: str) -> None:

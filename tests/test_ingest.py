@@ -76,3 +76,20 @@ def test_ingest_imports_neither_lerobot_nor_torch_nor_pandas():
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert json.loads(out.stdout) == []
+
+
+@pytest.mark.parametrize("name", ["leonardo_button_press", "leonardo_button_press_3d", "panda_button_press"])
+def test_the_touch_point_locates_a_pressed_button_to_about_a_millimetre(name):
+    result = ingest(DATASETS / name)
+    assert set(result.object_sources.values()) == {"touch"}
+    df = result.table.to_pandas().groupby("demo")[["O_x", "O_y", "O_z"]].first()
+    truth = pq.read_table(DATASETS / name / GROUND_TRUTH).to_pandas().groupby("demo")[["O_x", "O_y", "O_z"]].first()
+    err = np.linalg.norm(df.to_numpy() - truth.to_numpy(), axis=1)
+    assert err.max() < 0.0015, err
+    vision = ingest(DATASETS / name, IngestParams(touch=False)).table.to_pandas().groupby("demo")[["O_x", "O_y", "O_z"]].first()
+    assert np.median(np.linalg.norm(vision.to_numpy() - truth.to_numpy(), axis=1)) > 2 * np.median(err)
+
+
+def test_a_swat_has_no_still_touch_and_keeps_the_vision_estimate():
+    result = ingest(DATASETS / "leonardo_swat")
+    assert set(result.object_sources.values()) == {"vision"}

@@ -1,0 +1,40 @@
+"""Stage `fit`: the skill, everything a plan needs, loadable on its own (skill/ folder).
+
+The RBF of SPEC section 7 is the saddle-point system of thesis 6.3.4, whose weights do not
+depend on time: one solve serves every canonical frame and every channel. Its exemplars are the
+aligned demos, so the skill stores them (skill/exemplars.parquet: joints, end effector and
+end effector minus object point per demo and canonical frame), the objectivity curve
+(skill/objectivity.parquet) and the canonical timing with every demo's marker times
+(skill/timing.parquet, for timing interpolated over the object point). The metadata of
+exemplars.parquet holds the rest: robot type and joint names (and the dataset's own URDF text
+when it had one), every demo's object point, the parameters. Solving the RBF system takes
+milliseconds, so `pipelines.plan.Skill` solves it on load rather than storing weights.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from schemas.dataset import ROBOT_URDF, numpy_of
+
+
+def skill_metadata(demos: pa.Table, demos_meta: dict, dataset: Path | None) -> dict:
+    """Robot reference, joint names and each demo's object point [m]."""
+    demo = numpy_of(demos.column("demo"))
+    points = {}
+    for d in np.unique(demo):
+        rows = demo == d
+        points[str(int(d))] = [float(numpy_of(demos.column(f"O_{a}"))[rows][0]) for a in "xyz"]
+    meta = {
+        "robot_type": demos_meta["robot_type"],
+        "joint_names": demos_meta["joint_names"],
+        "dataset": demos_meta.get("dataset"),
+        "object_points": points,
+        "object_point_source": demos_meta.get("object_point_source", {}),
+    }
+    if dataset is not None and (Path(dataset) / ROBOT_URDF).is_file():
+        meta["robot_urdf"] = (Path(dataset) / ROBOT_URDF).read_text()
+    return meta
