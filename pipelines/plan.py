@@ -189,12 +189,9 @@ class Plan:
 
 def make_plan(skill: Skill, O, params: PlanParams = PlanParams(), ik_params=None, exclude: int | None = None) -> Plan:
     """The plan for object point O [m] (3,); `exclude` leaves one demo out (evaluation)."""
-    from pipelines.ik import IKParams, solve_path
-
     O = np.asarray(O, float).reshape(3)
     if not np.all(np.isfinite(O)):
         raise InvalidParameter(f"the object point must be 3 finite numbers [m]. Got {O.tolist()} instead.")
-    ik_params = ik_params or IKParams()
     ip = skill.interpolators(params, exclude)
     T, nj = len(skill.tau), len(skill.joint_names)
     q_rbf = skill.robot.clip(ip["joints"](O).reshape(T, nj))
@@ -204,14 +201,19 @@ def make_plan(skill: Skill, O, params: PlanParams = PlanParams(), ik_params=None
     x_final = x_abs + ups[:, None] * (x_obj - x_abs)
     if params.blend == "absolute":
         q, residual, reachable = q_rbf, np.zeros(T), np.ones(T, bool)
+        bound = 0.0
     else:
+        from pipelines.ik import IKParams, solve_path
+
+        ik_params = ik_params or IKParams()
+        bound = ik_params.unreachable
         result = solve_path(skill.robot, x_final, q_rbf, ik_params)
         q, residual, reachable = result.q, result.residual, result.reachable
     warnings = query_warnings(skill, O, exclude)
     t = plan_time(skill, ip["timing"](O), params.timing)
     unreachable = int((~reachable).sum())
     if unreachable:
-        warnings.append(f"{unreachable} of {T} frames unreachable (IK residual above {ik_params.unreachable} m, worst {residual.max():.4f} m)")
+        warnings.append(f"{unreachable} of {T} frames unreachable (IK residual above {bound} m, worst {residual.max():.4f} m)")
     ee = skill.robot.fk(q)
     columns = {"tau": skill.tau, "t": t, "upsilon": ups, "ik_residual": residual}
     for j, name in enumerate(skill.joint_names):

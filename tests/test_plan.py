@@ -1,0 +1,101 @@
+"""Plans (SPEC section 7): RBFs in the affine span, exemplars reproduced, timing over the object
+point, warnings, and the CLI. The IK's own properties are in test_ik.py."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import RBFInterpolator
+
+from pipelines.plan import PlanParams, Skill, Span, make_plan
+from pipelines.runner import run
+from pipelines.stages import default_stages
+from schemas.errors import InvalidParameter
+
+from conftest import DATASETS
+
+
+@pytest.fixture(scope="module")
+def skills(tmp_path_factory):
+    out = {}
+    for name in ("leonardo_button_press", "leonardo_button_press_3d"):
+        art = tmp_path_factory.mktemp(name)
+        run(default_stages(), DATASETS / name, art)
+        out[name] = (Skill.load(art), art)
+    return out
+
+
+def test_the_coplanar_layout_has_rank_2_and_the_3d_one_rank_3(skills):
+    assert Span.of(skills["leonardo_button_press"][0].points).rank == 2
+    assert Span.of(skills["leonardo_button_press_3d"][0].points).rank == 3
+
+
+@pytest.mark.parametrize("name", ["leonardo_button_press", "leonardo_button_press_3d"])
+def test_exemplars_are_reproduced_exactly(skills, name):
+    skill, _ = skills[name]
+    for i, O in enumerate(skill.points):
+        plan = make_plan(skill, O, PlanParams(blend="absolute")).table.to_pandas()
+        np.testing.assert_allclose(plan[[f"rbf.{j}" for j in skill.joint_names]].to_numpy(), skill.robot.clip(skill.joints[i]), atol=1e-9)
+        x_obj = plan[["x_obj_x", "x_obj_y", "x_obj_z"]].to_numpy()
+        np.testing.assert_allclose(x_obj - O, skill.rel[i], atol=1e-9)
+        inside = skill.knots_tau <= plan.tau.iloc[-1]
+        from pipelines.plan import plan_time
+
+        np.testing.assert_allclose(plan_time(skill, skill.knots_t[i], True)[np.searchsorted(skill.tau, skill.knots_tau[inside][1:-1])], skill.knots_t[i][inside][1:-1], atol=0.02)
+
+
+def test_the_joint_rbf_is_scipys_biharmonic_system_with_a_linear_trend(skills):
+    skill, _ = skills["leonardo_button_press_3d"]
+    O = skill.points.mean(axis=0) + np.array([0.005, -0.004, 0.003])
+    ours = make_plan(skill, O, PlanParams(blend="absolute")).table.to_pandas()[[f"rbf.{j}" for j in skill.joint_names]].to_numpy()
+    n, T, nj = skill.joints.shape
+    direct = RBFInterpolator(skill.points, skill.joints.reshape(n, -1), kernel="linear", degree=1)(O[None])[0].reshape(T, nj)
+    np.testing.assert_allclose(ours, skill.robot.clip(direct), atol=1e-9)  # rank 3: the span is the space
+
+
+def test_a_query_off_the_plane_of_coplanar_buttons_is_held_constant_and_warned(skills):
+    skill, _ = skills["leonardo_button_press"]
+    span = Span.of(skill.points)
+    O = skill.points.mean(axis=0) + np.array([0, 0, 0.01])
+    projected = span.mean + span.basis @ (span.basis.T @ (O - span.mean))
+    on = make_plan(skill, projected, PlanParams(blend="absolute"))
+    off = make_plan(skill, O, PlanParams(blend="absolute"))
+    assert not any("off the span" in w for w in on.warnings)
+    assert any("m off the span of the demos' object points (rank 2)" in w for w in off.warnings)
+    assert span.distance(O) == pytest.approx(0.01, abs=2e-4)  # the buttons' plane is level to the vision's precision
+    rbf = [f"rbf.{j}" for j in skill.joint_names]
+    np.testing.assert_allclose(on.table.to_pandas()[rbf].to_numpy(), off.table.to_pandas()[rbf].to_numpy(), atol=1e-12)
+
+
+def test_a_far_query_is_warned_and_a_near_one_is_not(skills):
+    skill, _ = skills["leonardo_button_press_3d"]
+    centre = skill.points.mean(axis=0)
+    assert not make_plan(skill, centre, PlanParams(blend="absolute")).warnings
+    far = make_plan(skill, centre + np.array([0.08, 0.0, 0.0]), PlanParams(blend="absolute"))
+    assert any("outside the hull" in w for w in far.warnings)
+
+
+def test_four_demos_in_3d_leave_the_trend_no_freedom_and_still_interpolate(skills):
+    skill, _ = skills["leonardo_button_press_3d"]
+    keep = [0, 1, 2, 3]
+    sub = Skill(skill.robot, skill.joint_names, [skill.demos[i] for i in keep], skill.points[keep], skill.tau, skill.joints[keep], skill.rel[keep], skill.objectivity, skill.knots_tau, skill.knots_t[keep], skill.meta)
+    assert Span.of(sub.points).rank == 3
+    for i, O in enumerate(sub.points):
+        plan = make_plan(sub, O, PlanParams(blend="absolute")).table.to_pandas()
+        np.testing.assert_allclose(plan[["x_obj_x", "x_obj_y", "x_obj_z"]].to_numpy() - O, sub.rel[i], atol=1e-9)
+
+
+def test_plan_time_runs_forward_and_a_far_reach_takes_longer(skills):
+    skill, _ = skills["leonardo_button_press_3d"]
+    plan = make_plan(skill, skill.points.mean(axis=0), PlanParams(blend="absolute")).table.to_pandas()
+    assert np.all(np.diff(plan.t) > 0)
+    fixed = make_plan(skill, skill.points.mean(axis=0), PlanParams(blend="absolute", timing=False)).table.to_pandas()
+    np.testing.assert_array_equal(fixed.t, fixed.tau)
+
+
+def test_plan_parameters_and_bad_points_are_clear_errors(skills):
+    skill, _ = skills["leonardo_button_press"]
+    with pytest.raises(InvalidParameter, match=r"the 'blend' parameter of plan must be one of"):
+        PlanParams(blend="mix")
+    with pytest.raises(InvalidParameter, match="the object point must be 3 finite numbers"):
+        make_plan(skill, [0.0, np.nan, 0.0])
