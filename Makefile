@@ -8,7 +8,11 @@ NAME = $(notdir $(patsubst %/,%,$(DATASET)))
 export HF_DATASETS_DISABLE_PROGRESS_BARS := 1
 export TOKENIZERS_PARALLELISM := false
 
-.PHONY: setup learn test test-fast data validate bench import-real doctor clean
+SKILL ?= artifacts/leonardo_button_press
+OBJECT ?= -0.06 0.145 0.0925
+PLAN ?=
+
+.PHONY: setup learn plan test test-fast data validate bench import-real doctor clean
 
 setup: $(STAMP)
 
@@ -22,6 +26,9 @@ $(STAMP): pyproject.toml
 
 learn: $(STAMP)
 	$(PY) -m pipelines.learn $(DATASET)
+
+plan: $(STAMP)
+	$(PY) -m pipelines.plan $(SKILL) --object $(OBJECT) $(if $(PLAN),--plan $(PLAN),)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

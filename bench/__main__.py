@@ -51,6 +51,9 @@ SECTIONS = (
     ("time analysis: ours beside ruptures, plain averaging and DBA", "bench.time_baselines", "rows"),
     ("time analysis: each option on and off", "bench.time_options", "rows"),
     ("real recordings: segmentation against the labels", "bench.real_segmentation", "rows"),
+    ("inverse kinematics: ours (dls) beside pink and the thesis's skew", "bench.ik", "rows"),
+    ("plans: speed", "bench.spatial", "plan_speed"),
+    ("spatial generalization: ours beside the joint RBF, the skew IK and ProMP", "bench.spatial", "rows"),
 )
 
 

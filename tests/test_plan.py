@@ -99,3 +99,50 @@ def test_plan_parameters_and_bad_points_are_clear_errors(skills):
         PlanParams(blend="mix")
     with pytest.raises(InvalidParameter, match="the object point must be 3 finite numbers"):
         make_plan(skill, [0.0, np.nan, 0.0])
+
+
+def _plan_cli(*args):
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    return subprocess.run([sys.executable, "-m", "pipelines.plan", *map(str, args)], cwd=ROOT, capture_output=True, text=True)
+
+
+def test_make_plan_writes_the_plan_with_its_object_point(skills, tmp_path):
+    import pyarrow.parquet as pq
+
+    from pipelines.io import read_metadata
+    from schemas.artifacts import PLAN, check_table
+
+    skill, art = skills["leonardo_button_press_3d"]
+    O = skill.points.mean(axis=0)
+    r = _plan_cli(art, "--object", *O, "--plan", tmp_path / "p.parquet")
+    assert r.returncode == 0, r.stderr
+    table = pq.read_table(tmp_path / "p.parquet")
+    check_table(table, PLAN, skill.joint_names, "p.parquet")
+    np.testing.assert_allclose(read_metadata(tmp_path / "p.parquet")["object_point"], O)
+    df = table.to_pandas()
+    assert df.reachable.all() and df.ik_residual.max() <= 1e-3
+    q = df[skill.joint_names].to_numpy()
+    assert np.max(np.abs(np.diff(q, axis=0))) <= 0.05  # the stated smoothness bound [rad/frame]
+    np.testing.assert_allclose(df[["ee_x", "ee_y", "ee_z"]].to_numpy(), skill.robot.fk(q), atol=1e-12)
+
+
+def test_an_unreachable_point_still_gets_a_plan_with_flagged_frames_and_exit_3(skills, tmp_path):
+    import pyarrow.parquet as pq
+
+    skill, art = skills["leonardo_button_press"]
+    O = skill.points.mean(axis=0) + np.array([0.0, 0.25, 0.0])  # 25 cm beyond the arm's reach
+    r = _plan_cli(art, "--object", *O, "--plan", tmp_path / "far.parquet")
+    assert r.returncode == 3, r.stderr
+    assert "frames unreachable" in r.stderr and "outside the hull" in r.stderr and "Traceback" not in r.stderr
+    df = pq.read_table(tmp_path / "far.parquet").to_pandas()
+    assert (~df.reachable).sum() > 0 and df.reachable.sum() > 0  # leaving rest is still reachable
+
+
+def test_a_missing_skill_is_one_clear_error_with_exit_2(tmp_path):
+    r = _plan_cli(tmp_path / "nothing", "--object", 0, 0, 0)
+    assert r.returncode == 2
+    assert r.stderr.startswith("error: ") and "run make learn first" in r.stderr and "Traceback" not in r.stderr
