@@ -13,15 +13,13 @@ milliseconds, so `pipelines.plan.Skill` solves it on load rather than storing we
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pyarrow as pa
 
-from schemas.dataset import ROBOT_URDF, numpy_of
+from schemas.dataset import numpy_of
 
 
-def skill_metadata(demos: pa.Table, demos_meta: dict, dataset: Path | None) -> dict:
+def skill_metadata(demos: pa.Table, demos_meta: dict) -> dict:
     """Robot reference, joint names and each demo's object point [m]."""
     demo = numpy_of(demos.column("demo"))
     points = {}
@@ -35,6 +33,6 @@ def skill_metadata(demos: pa.Table, demos_meta: dict, dataset: Path | None) -> d
         "object_points": points,
         "object_point_source": demos_meta.get("object_point_source", {}),
     }
-    if dataset is not None and (Path(dataset) / ROBOT_URDF).is_file():
-        meta["robot_urdf"] = (Path(dataset) / ROBOT_URDF).read_text()
+    if demos_meta.get("robot_urdf"):
+        meta["robot_urdf"] = demos_meta["robot_urdf"]
     return meta

@@ -136,10 +136,14 @@ class Skill:
         tim = pq.read_table(files[2]).to_pandas()
         joint_names = meta["joint_names"]
         urdf = None
-        if meta.get("robot_urdf"):
-            urdf = skill_dir / "robot.urdf"
+        if meta.get("robot_urdf"):  # the dataset's own robot: pinocchio reads URDFs from files
+            import hashlib
+            import tempfile
+
+            text = meta["robot_urdf"]
+            urdf = Path(tempfile.gettempdir()) / f"skill-robot-{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
             if not urdf.exists():
-                urdf.write_text(meta["robot_urdf"])
+                urdf.write_text(text)
         robot = RobotModel.load(meta["robot_type"], urdf)
         demos = sorted(int(d) for d in ex.demo.unique())
         groups = {d: g.sort_values("tau") for d, g in ex.groupby("demo")}

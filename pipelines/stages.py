@@ -35,7 +35,7 @@ from schemas.artifacts import (
     SKILL_OBJECTIVITY,
     SKILL_TIMING,
 )
-from schemas.dataset import numpy_of
+from schemas.dataset import ROBOT_URDF, numpy_of
 from schemas.errors import InvalidInput, Problem
 
 
@@ -53,6 +53,9 @@ def ingest_stage(inputs: dict[str, Path], params: IngestParams) -> dict[str, Out
         "dataset": Path(inputs[DATASET]).name,
         "object_point_source": {str(k): v for k, v in (result.object_sources or {}).items()},
     }
+    urdf = Path(inputs[DATASET]) / ROBOT_URDF
+    if urdf.is_file():
+        metadata["robot_urdf"] = urdf.read_text()  # the dataset's own robot travels with the skill
     return {DEMOS.file: Output(result.table, metadata)}
 
 
@@ -160,7 +163,7 @@ def objectivity_stage(inputs: dict[str, Path], params: None) -> dict[str, Output
 
 
 def fit_stage(inputs: dict[str, Path], params: None) -> dict[str, Output]:
-    meta = skill_metadata(_read(inputs[DEMOS.file]), read_metadata(inputs[DEMOS.file]), inputs[DATASET])
+    meta = skill_metadata(_read(inputs[DEMOS.file]), read_metadata(inputs[DEMOS.file]))
     meta["alignment"] = read_metadata(inputs[ALIGNED.file])
     return {
         SKILL_EXEMPLARS.file: Output(_read(inputs[ALIGNED.file]), meta),
@@ -194,7 +197,7 @@ def default_stages(
         Stage("objectivity", (ALIGNED.file,), (OBJECTIVITY.file,), objectivity_stage),
         Stage(
             "fit",
-            (DATASET, DEMOS.file, ALIGNED.file, ALIGNMENT.file, OBJECTIVITY.file),
+            (DEMOS.file, ALIGNED.file, ALIGNMENT.file, OBJECTIVITY.file),
             (SKILL_EXEMPLARS.file, SKILL_OBJECTIVITY.file, SKILL_TIMING.file),
             fit_stage,
         ),

@@ -146,3 +146,20 @@ def test_a_missing_skill_is_one_clear_error_with_exit_2(tmp_path):
     r = _plan_cli(tmp_path / "nothing", "--object", 0, 0, 0)
     assert r.returncode == 2
     assert r.stderr.startswith("error: ") and "run make learn first" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_dataset_with_its_own_urdf_learns_and_plans_through_the_same_path(tmp_path):
+    import json
+    import shutil
+
+    data = tmp_path / "custom"
+    shutil.copytree(DATASETS / "leonardo_button_press", data)
+    info = json.loads((data / "meta" / "info.json").read_text())
+    info["robot_type"] = "my_arm"
+    (data / "meta" / "info.json").write_text(json.dumps(info, indent=4))
+    shutil.copy(DATASETS.parent / "schemas" / "robots" / "leonardo.urdf", data / "meta" / "robot.urdf")
+    run(default_stages(), data, tmp_path / "art")
+    skill = Skill.load(tmp_path / "art")
+    assert skill.robot.robot_type == "my_arm" and skill.robot.joint_names[0] == "torso_rotate"
+    plan = make_plan(skill, skill.points.mean(axis=0))
+    assert plan.table.column("reachable").to_numpy(zero_copy_only=False).all()
