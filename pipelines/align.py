@@ -80,6 +80,16 @@ def warps(markers: dict[int, np.ndarray], lengths: dict[int, float]) -> tuple[np
     return tau, out
 
 
+def object_frame(x: np.ndarray, O: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """Positions x (T, 3) [m] in the object's frame: R^T (x - O) when the orientation (a unit
+    quaternion x, y, z, w) is tracked, x - O (translation only, the thesis) when it is NaN."""
+    if np.all(np.isfinite(quat)):
+        from scipy.spatial.transform import Rotation
+
+        return (x - O) @ Rotation.from_quat(quat).as_matrix()  # rows: R^T (x - O)
+    return x - O
+
+
 def resample(t_demo: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
     """values (T, C) sampled at t_demo, evaluated at t by PCHIP (time-domain resampling)."""
     return PchipInterpolator(t_demo, values, axis=0, extrapolate=False)(np.clip(t, t_demo[0], t_demo[-1]))
@@ -113,15 +123,17 @@ def align(demos: pa.Table, markers: pa.Table, joint_names: list[str], params: Al
         speed = np.linalg.norm(velocities(t_demo, ee_demo, SPEED_KNOTS), axis=1)
         values = resample(t_demo, np.column_stack([col[c][rows] for c in channels[:-1]] + [speed]), t_of_tau)
         O = np.array([col[c][rows][0] for c in point_cols])
-        per_demo[d] = (values, O)
+        quat = np.array([col[f"O_q{a}"][rows][0] for a in "xyzw"]) if "O_qw" in col else np.full(4, np.nan)
+        per_demo[d] = (values, O, quat)
         aligned_parts["demo"].append(np.full(len(tau), d, np.int32))
         aligned_parts["tau"].append(tau)
         aligned_parts["t"].append(t_of_tau)
         for j, c in enumerate(channels):
             aligned_parts[c].append(values[:, j])
         ee = values[:, len(joint_names) : len(joint_names) + 3]
+        rel = object_frame(ee, O, quat)
         for j, a in enumerate("xyz"):
-            aligned_parts[f"rel_{a}"].append(ee[:, j] - O[j])
+            aligned_parts[f"rel_{a}"].append(rel[:, j])
     aligned_schema = ALIGNED.arrow_schema(joint_names)
     aligned = pa.Table.from_arrays([arrow_of(np.concatenate(aligned_parts[f.name]), f.type) for f in aligned_schema], schema=aligned_schema)
 
@@ -138,12 +150,12 @@ def align(demos: pa.Table, markers: pa.Table, joint_names: list[str], params: Al
         schema=alignment_schema,
     )
 
-    groups = _groups({d: O for d, (_, O) in per_demo.items()}, params.same_point)
+    groups = _groups({d: O for d, (_, O, _) in per_demo.items()}, params.same_point)
     canon_parts: dict[str, list] = {k: [] for k in ["group", "n_demos", "tau", *channels, "rel_x", "rel_y", "rel_z"]}
     for name, members in groups:
         stack = np.stack([per_demo[d][0] for d in members])
         mean = stack.mean(axis=0)
-        rel = np.stack([per_demo[d][0][:, len(joint_names) : len(joint_names) + 3] - per_demo[d][1] for d in members]).mean(axis=0)
+        rel = np.stack([object_frame(per_demo[d][0][:, len(joint_names) : len(joint_names) + 3], per_demo[d][1], per_demo[d][2]) for d in members]).mean(axis=0)
         canon_parts["group"] += [name] * len(tau)
         canon_parts["n_demos"].append(np.full(len(tau), len(members), np.int32))
         canon_parts["tau"].append(tau)

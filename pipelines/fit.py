@@ -22,15 +22,19 @@ from schemas.dataset import numpy_of
 def skill_metadata(demos: pa.Table, demos_meta: dict) -> dict:
     """Robot reference, joint names and each demo's object point [m]."""
     demo = numpy_of(demos.column("demo"))
-    points = {}
+    points, orientations = {}, {}
     for d in np.unique(demo):
         rows = demo == d
         points[str(int(d))] = [float(numpy_of(demos.column(f"O_{a}"))[rows][0]) for a in "xyz"]
+        quat = [float(numpy_of(demos.column(f"O_q{a}"))[rows][0]) for a in "xyzw"]
+        if np.all(np.isfinite(quat)):
+            orientations[str(int(d))] = quat
     meta = {
         "robot_type": demos_meta["robot_type"],
         "joint_names": demos_meta["joint_names"],
         "dataset": demos_meta.get("dataset"),
         "object_points": points,
+        "object_orientations": orientations,  # demo -> unit quaternion (x, y, z, w), when tracked
         "object_point_source": demos_meta.get("object_point_source", {}),
     }
     if demos_meta.get("robot_urdf"):

@@ -93,6 +93,26 @@ def object_point(ee: np.ndarray, env: np.ndarray, params: IngestParams) -> np.nd
     return np.median(xyz[usable], axis=0)
 
 
+def object_orientation(ee: np.ndarray, env: np.ndarray, params: IngestParams) -> np.ndarray:
+    """The object's orientation, unit quaternion (4,) (x, y, z, w), from a 7-wide
+    environment_state: the sign-aligned mean of the tracked quaternions over the same frames
+    as the object point (before the hand comes close); NaN without orientation."""
+    if env.shape[1] < 7:
+        return np.full(4, np.nan)
+    tracked = object_tracked(env) & np.all(np.isfinite(env[:, 3:7]), axis=1)
+    if not tracked.any():
+        return np.full(4, np.nan)
+    xyz = env[:, :3]
+    first = np.median(xyz[tracked][: max(params.min_object_frames, 10)], axis=0)
+    distance = np.linalg.norm(ee - first, axis=1)
+    near = np.nonzero(distance < params.approach_fraction * distance[0])[0]
+    usable = tracked & (np.arange(len(ee)) < (near[0] if len(near) else len(ee)))
+    q = env[usable if usable.sum() >= params.min_object_frames else tracked, 3:7]
+    q = q * np.where(q @ q[0] < 0, -1.0, 1.0)[:, None]  # q and -q are one rotation
+    mean = q.mean(axis=0)
+    return mean / np.linalg.norm(mean)
+
+
 def touch_point(t: np.ndarray, ee: np.ndarray, tactile: np.ndarray, params: IngestParams) -> np.ndarray | None:
     """Where the hand first rests on the object (3,) [m], or None without a clear touch.
 
@@ -150,12 +170,14 @@ def ingest(root: Path, params: IngestParams = IngestParams()) -> Ingested:
     env = frames.columns.get(ENVIRONMENT_STATE, np.full((n, 3), np.nan))
     obj = np.where(object_tracked(env)[:, None], env[:, :3], np.nan)
     O = np.empty((n, 3))
+    Q = np.full((n, 4), np.nan)
     t = np.empty(n)
     sources: dict[int, str] = {}
     for demo in frames.demos():
         rows = frames.episode == demo
         t[rows] = frames.timestamp[rows] - frames.timestamp[rows][0]
         seen = object_point(ee[rows], env[rows], params)
+        Q[rows] = object_orientation(ee[rows], env[rows], params)
         touched = touch_point(t[rows], ee[rows], tactile[rows], params) if params.touch else None
         if touched is not None and np.all(np.isfinite(seen)) and np.linalg.norm(touched - seen) <= params.touch_agreement:
             O[rows], sources[demo] = touched, "touch"
@@ -171,6 +193,8 @@ def ingest(root: Path, params: IngestParams = IngestParams()) -> Ingested:
         columns[f"obj_{axis}"] = obj[:, j]
     for j, axis in enumerate("xyz"):
         columns[f"O_{axis}"] = O[:, j]
+    for j, axis in enumerate("xyzw"):
+        columns[f"O_q{axis}"] = Q[:, j]
     for j, axis in enumerate("xyz"):
         columns[f"ee_{axis}"] = ee[:, j]
     for j, axis in enumerate("xyz"):

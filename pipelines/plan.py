@@ -46,12 +46,15 @@ class PlanParams:
     'variance' (sigma^2 weights), 'objective' (the objective path alone, the IK pulled toward
     the joint RBF's posture) or 'absolute' (joint RBF alone, FK of it); timing: interpolate the
     marker times over the object point (a far reach takes longer); smoothing: scipy's RBF
-    smoothing (0: exemplars reproduced exactly)."""
+    smoothing (0: exemplars reproduced exactly); orientation_scale: with tracked object
+    orientations the adverb is 6-D, the point [m] and this times the rotation vector from the
+    demos' mean orientation [m/rad] (a tenth of a metre per radian: 6 degrees weigh a cm)."""
 
     kernel: str = "linear"
     blend: str = "sigma"
     timing: bool = True
     smoothing: float = 0.0
+    orientation_scale: float = 0.1
 
     def __post_init__(self) -> None:
         if self.kernel not in (*KERNELS, "auto"):
@@ -121,6 +124,24 @@ class Skill:
     knots_tau: np.ndarray  # (K,) s
     knots_t: np.ndarray  # (n, K) s, every demo's marker times
     meta: dict = field(default_factory=dict)
+    orientations: np.ndarray | None = None  # (n, 4) unit quaternions (x, y, z, w), when tracked
+
+    def adverbs(self, params: "PlanParams") -> np.ndarray:
+        """(n, 3) object points [m], or (n, 6) with the scaled rotation vectors."""
+        if self.orientations is None:
+            return self.points
+        return np.column_stack([self.points, params.orientation_scale * self.rotation_vectors(self.orientations)])
+
+    def rotation_vectors(self, quats: np.ndarray) -> np.ndarray:
+        from scipy.spatial.transform import Rotation
+
+        mean = Rotation.from_quat(self.orientations).mean()
+        return (mean.inv() * Rotation.from_quat(np.atleast_2d(quats))).as_rotvec()
+
+    def adverb_of(self, O: np.ndarray, quat: np.ndarray | None, params: "PlanParams") -> np.ndarray:
+        if self.orientations is None:
+            return O
+        return np.concatenate([O, params.orientation_scale * self.rotation_vectors(quat)[0]])
 
     @classmethod
     def load(cls, folder: Path) -> "Skill":
@@ -155,11 +176,13 @@ class Skill:
         knots_tau = tg[demos[0]].tau.to_numpy()
         knots_t = np.stack([tg[d].t.to_numpy() for d in demos])
         objectivity = {c: obj[c].to_numpy() for c in obj.columns}
-        return cls(robot, joint_names, demos, points, tau, joints, rel, objectivity, knots_tau, knots_t, meta)
+        orient = meta.get("object_orientations") or {}
+        orientations = np.array([orient[str(d)] for d in demos]) if all(str(d) in orient for d in demos) else None
+        return cls(robot, joint_names, demos, points, tau, joints, rel, objectivity, knots_tau, knots_t, meta, orientations)
 
     def interpolators(self, params: PlanParams, exclude: int | None = None) -> dict[str, Interpolator]:
         keep = np.array([d != exclude for d in self.demos])
-        pts = self.points[keep]
+        pts = self.adverbs(params)[keep]
         span = Span.of(pts)
         z = span.coordinates(pts)
         n = int(keep.sum())
@@ -176,9 +199,10 @@ class Skill:
         for kernel in KERNELS:
             trial = PlanParams(kernel=kernel, blend=params.blend, timing=params.timing, smoothing=params.smoothing)
             err = []
+            adverbs = self.adverbs(trial)
             for i, d in enumerate(self.demos):
                 ip = self.interpolators(trial, exclude=d)
-                err.append(np.sqrt(np.mean((ip["rel"](self.points[i]).reshape(self.rel.shape[1:]) - self.rel[i]) ** 2)))
+                err.append(np.sqrt(np.mean((ip["rel"](adverbs[i]).reshape(self.rel.shape[1:]) - self.rel[i]) ** 2)))
             errors[kernel] = float(np.mean(err))
         return min(errors, key=errors.get)
 
@@ -191,16 +215,36 @@ class Plan:
     unreachable_frames: int
 
 
-def make_plan(skill: Skill, O, params: PlanParams = PlanParams(), ik_params=None, exclude: int | None = None) -> Plan:
-    """The plan for object point O [m] (3,); `exclude` leaves one demo out (evaluation)."""
+def make_plan(skill: Skill, O, params: PlanParams = PlanParams(), ik_params=None, exclude: int | None = None, orientation=None) -> Plan:
+    """The plan for object point O [m] (3,) and, for a skill learned with tracked object
+    orientations, the object's orientation (unit quaternion x, y, z, w; default: the demos'
+    mean, with a warning); `exclude` leaves one demo out (evaluation)."""
     O = np.asarray(O, float).reshape(3)
     if not np.all(np.isfinite(O)):
         raise InvalidParameter(f"the object point must be 3 finite numbers [m]. Got {O.tolist()} instead.")
+    early_warnings = []
+    quat = None
+    if skill.orientations is not None:
+        from scipy.spatial.transform import Rotation
+
+        if orientation is None:
+            quat = Rotation.from_quat(skill.orientations).mean().as_quat()
+            early_warnings.append("no object orientation given: the demos' mean orientation is used")
+        else:
+            quat = np.asarray(orientation, float).reshape(4)
+            if not np.all(np.isfinite(quat)) or abs(np.linalg.norm(quat) - 1.0) > 1e-3:
+                raise InvalidParameter(f"the orientation must be a unit quaternion (x, y, z, w). Got {quat.tolist()} instead.")
+    adverb = skill.adverb_of(O, quat, params)
     ip = skill.interpolators(params, exclude)
     T, nj = len(skill.tau), len(skill.joint_names)
-    q_rbf = skill.robot.clip(ip["joints"](O).reshape(T, nj))
+    q_rbf = skill.robot.clip(ip["joints"](adverb).reshape(T, nj))
     x_abs = skill.robot.fk(q_rbf)
-    x_obj = ip["rel"](O).reshape(T, 3) + O
+    rel = ip["rel"](adverb).reshape(T, 3)
+    if quat is not None:
+        from scipy.spatial.transform import Rotation
+
+        rel = rel @ Rotation.from_quat(quat).as_matrix().T  # R rel: back from the object's frame
+    x_obj = rel + O
     ups = {"sigma": skill.objectivity["upsilon"], "variance": skill.objectivity["upsilon_var"], "objective": np.ones(T), "absolute": np.zeros(T)}[params.blend]
     x_final = x_abs + ups[:, None] * (x_obj - x_abs)
     if params.blend == "absolute":
@@ -213,8 +257,8 @@ def make_plan(skill: Skill, O, params: PlanParams = PlanParams(), ik_params=None
         bound = ik_params.unreachable
         result = solve_path(skill.robot, x_final, q_rbf, ik_params)
         q, residual, reachable = result.q, result.residual, result.reachable
-    warnings = query_warnings(skill, O, exclude)
-    t = plan_time(skill, ip["timing"](O), params.timing)
+    warnings = early_warnings + query_warnings(skill, adverb, exclude, params)
+    t = plan_time(skill, ip["timing"](adverb), params.timing)
     unreachable = int((~reachable).sum())
     if unreachable:
         warnings.append(f"{unreachable} of {T} frames unreachable (IK residual above {bound} m, worst {residual.max():.4f} m)")
@@ -241,8 +285,8 @@ def plan_time(skill: Skill, knots_t: np.ndarray, interpolate: bool) -> np.ndarra
     return PchipInterpolator(tau[keep], t[keep], extrapolate=True)(skill.tau)
 
 
-def query_warnings(skill: Skill, O: np.ndarray, exclude: int | None) -> list[str]:
-    pts = skill.points[[d != exclude for d in skill.demos]]
+def query_warnings(skill: Skill, O: np.ndarray, exclude: int | None, params: PlanParams = PlanParams()) -> list[str]:
+    pts = skill.adverbs(params)[[d != exclude for d in skill.demos]]
     span = Span.of(pts)
     out = []
     off = span.distance(O)
@@ -269,14 +313,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("skill", type=Path, help="artifacts/<name> (or its skill/ folder)")
     parser.add_argument("--object", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="object point [m], robot base frame")
     parser.add_argument("--plan", type=Path, default=None, help="output parquet (default <skill>/plan.parquet)")
+    parser.add_argument("--orientation", nargs=4, type=float, default=None, metavar=("QX", "QY", "QZ", "QW"), help="object orientation, unit quaternion (skills learned with tracked orientation)")
     parser.add_argument("--blend", choices=BLENDS, default="sigma")
     parser.add_argument("--kernel", choices=(*KERNELS, "auto"), default="linear")
     args = parser.parse_args(argv)
     try:
         skill = Skill.load(args.skill)
-        plan = make_plan(skill, args.object, PlanParams(kernel=args.kernel, blend=args.blend))
+        plan = make_plan(skill, args.object, PlanParams(kernel=args.kernel, blend=args.blend), orientation=args.orientation)
         out = args.plan or (args.skill / "plan.parquet")
-        write_parquet_atomic(plan.table, out, {"object_point": plan.object_point.tolist(), "warnings": plan.warnings, "params": {"blend": args.blend, "kernel": args.kernel}})
+        meta = {"object_point": plan.object_point.tolist(), "warnings": plan.warnings, "params": {"blend": args.blend, "kernel": args.kernel}}
+        if args.orientation is not None:
+            meta["object_orientation"] = list(args.orientation)
+        write_parquet_atomic(plan.table, out, meta)
     except SkillError as exc:
         for line in str(exc).splitlines():
             print(f"error: {line}", file=sys.stderr)

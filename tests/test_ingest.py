@@ -60,8 +60,10 @@ def test_object_point_is_within_5_mm_of_the_truth_despite_vision_noise(name):
 
 
 def test_ingest_is_deterministic(press):
+    import pandas as pd
+
     again = ingest(DATASETS / "leonardo_button_press")
-    assert again.table.equals(press.table)
+    pd.testing.assert_frame_equal(again.table.to_pandas(), press.table.to_pandas(), check_exact=True)  # NaN == NaN here
 
 
 def test_bad_parameter_names_the_parameter_and_the_interval():

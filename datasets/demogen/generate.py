@@ -87,13 +87,24 @@ class Demo:
     teacher_speed: np.ndarray  # (T,) m/s
 
 
-def _targets(task: Task, scene: Scene, O: np.ndarray, rest_x: np.ndarray, push: float) -> list[np.ndarray]:
+def yaw_matrix(yaw: float) -> np.ndarray:
+    """Rotation about the base frame's z axis by `yaw` [rad]."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_quaternion(yaw: float) -> np.ndarray:
+    """The unit quaternion (qx, qy, qz, qw) of `yaw_matrix(yaw)`."""
+    return np.array([0.0, 0.0, np.sin(0.5 * yaw), np.cos(0.5 * yaw)])
+
+
+def _targets(task: Task, scene: Scene, O: np.ndarray, rest_x: np.ndarray, push: float, yaw: float = 0.0) -> list[np.ndarray]:
     out = []
     for move in task.moves:
         if move.frame == "rest":
             out.append(rest_x.copy())
         else:
-            target = O + scene.scale * np.asarray(move.offset)
+            target = O + scene.scale * (yaw_matrix(yaw) @ np.asarray(move.offset))
             if move.contact == "press":
                 target = target - np.array([0.0, 0.0, push * scene.scale])
             out.append(target)
@@ -126,6 +137,7 @@ def plan_segments(
     rest_x: np.ndarray,
     rng: np.random.Generator | None,
     variability: Variability,
+    yaw: float = 0.0,
 ) -> tuple[list[Segment], float, str | None]:
     """The teacher's segments for object point O, and the demo's total duration [s].
 
@@ -138,7 +150,7 @@ def plan_segments(
     if not nominal and rng.random() < variability.hesitation_probability:
         candidates = [m.name for m in task.moves if m.via is not None or m.duration >= 0.6]
         hesitate_in = candidates[int(rng.integers(len(candidates)))]
-    targets = _targets(task, scene, O, rest_x, push)
+    targets = _targets(task, scene, O, rest_x, push, yaw)
     segments, x, t = [], rest_x.copy(), rest_before
     for move, target in zip(task.moves, targets):
         duration = move.duration if nominal else move.duration * float(np.exp(rng.normal(0.0, variability.duration_sigma)))
@@ -198,11 +210,16 @@ def generate_demo(
     rng: np.random.Generator | None,
     sensing: Sensing = Sensing(),
     variability: Variability = Variability(),
+    yaw: float | None = None,
 ) -> Demo:
-    """One demo for object point O [m]; rng None gives the nominal, noiseless teacher."""
+    """One demo for object point O [m]; rng None gives the nominal, noiseless teacher.
+
+    yaw [rad]: the object's orientation about z; given, the object-frame offsets of the task
+    turn with it and vision reports the orientation too (environment_state [7]: x, y, z, qx,
+    qy, qz, qw, with about 2 degrees of noise)."""
     rest_q = np.asarray(scene.rest_q, float)
     rest_x = robot.fk(rest_q)
-    segments, duration, hesitation = plan_segments(task, scene, O, rest_x, rng, variability)
+    segments, duration, hesitation = plan_segments(task, scene, O, rest_x, rng, variability, yaw or 0.0)
     dt = 1.0 / FPS
     t = np.arange(int(round(duration * FPS)) + 1) * dt
     x_cmd = path(rest_x, segments, t)
@@ -223,6 +240,9 @@ def generate_demo(
     wavering = bool(not noiseless and rng.random() < variability.wavering_probability)
     tactile = _tactile(t, contacts, robot.fk(action)[:, 2] if press is not None else None, O, scene, sensing, rng, wavering)
     env = _vision(t, object_true, sensing, rng)
+    if yaw is not None:
+        noise = np.zeros(len(t)) if rng is None else sample_and_hold(t, jittered_times(rng, sensing.vision_rate, 0.2, float(t[-1])), rng.normal(0.0, np.deg2rad(2.0), (int(t[-1] * sensing.vision_rate * 1.5) + 3, 1)))[:, 0]
+        env = np.column_stack([env, np.stack([yaw_quaternion(yaw + n) for n in noise])])
     return Demo(
         t=t,
         q_cmd=q_cmd,
@@ -308,6 +328,8 @@ class DatasetRecipe:
     n_demos: int
     coplanar: bool
     seed: int
+    yaw_range: float | None = None  # rad: objects turned by up to +-this about z
+    track_orientation: bool = True  # with yaw_range: vision reports the orientation (environment_state [7])
 
 
 def generate_dataset(recipe: DatasetRecipe, out_dir: Path, sensing: Sensing = Sensing(), variability: Variability = Variability()) -> Path:
@@ -316,26 +338,33 @@ def generate_dataset(recipe: DatasetRecipe, out_dir: Path, sensing: Sensing = Se
     robot = RobotModel.load(recipe.robot_type)
     rng = np.random.default_rng(recipe.seed)
     points = object_layout(scene, recipe.n_demos, recipe.coplanar, rng)
-    demos = [generate_demo(task, scene, robot, O, np.random.default_rng([recipe.seed, i]), sensing, variability) for i, O in enumerate(points)]
+    yaws = [None] * len(points)
+    if recipe.yaw_range is not None:
+        yaws = list(np.linspace(-recipe.yaw_range, recipe.yaw_range, len(points))[rng.permutation(len(points))])
+    demos = [
+        generate_demo(task, scene, robot, O, np.random.default_rng([recipe.seed, i]), sensing, variability, yaws[i])
+        for i, O in enumerate(points)
+    ]
     names = {
         STATE: robot.joint_names,
         ACTION: robot.joint_names,
         TACTILE: ["fsr_0"],
-        ENVIRONMENT_STATE: ["x", "y", "z"],
+        ENVIRONMENT_STATE: ["x", "y", "z"] + (["qx", "qy", "qz", "qw"] if recipe.yaw_range is not None and recipe.track_orientation else []),
     }
+    width = len(names[ENVIRONMENT_STATE])
     arrays = [
         DemoArrays(
-            {STATE: d.state, ACTION: d.action, TACTILE: d.tactile, ENVIRONMENT_STATE: d.environment_state},
+            {STATE: d.state, ACTION: d.action, TACTILE: d.tactile, ENVIRONMENT_STATE: d.environment_state[:, :width]},
             task.description,
         )
         for d in demos
     ]
     root = write_dataset(Path(out_dir) / recipe.name, f"local/{recipe.name}", FPS, recipe.robot_type, names, arrays)
-    write_ground_truth(root, recipe, demos, sensing, variability)
+    write_ground_truth(root, recipe, demos, sensing, variability, yaws)
     return root
 
 
-def write_ground_truth(root: Path, recipe: DatasetRecipe, demos: list[Demo], sensing: Sensing, variability: Variability) -> None:
+def write_ground_truth(root: Path, recipe: DatasetRecipe, demos: list[Demo], sensing: Sensing, variability: Variability, yaws=None) -> None:
     """meta/ground_truth.parquet: one row per (demo, segment), with the generator's parameters."""
     params = json.dumps(
         {
@@ -347,7 +376,7 @@ def write_ground_truth(root: Path, recipe: DatasetRecipe, demos: list[Demo], sen
         },
         sort_keys=True,
     )
-    rows: dict[str, list] = {k: [] for k in ("demo", "segment", "segment_name", "begin_t", "end_t", "O_x", "O_y", "O_z", "hesitation", "wavering")}
+    rows: dict[str, list] = {k: [] for k in ("demo", "segment", "segment_name", "begin_t", "end_t", "O_x", "O_y", "O_z", "hesitation", "wavering", "yaw")}
     for i, d in enumerate(demos):
         for j, seg in enumerate(d.segments):
             rows["demo"].append(i)
@@ -359,6 +388,7 @@ def write_ground_truth(root: Path, recipe: DatasetRecipe, demos: list[Demo], sen
                 rows[f"O_{axis}"].append(float(v))
             rows["hesitation"].append(d.hesitation == seg.name)
             rows["wavering"].append(d.wavering)
+            rows["yaw"].append(float("nan") if yaws is None or yaws[i] is None else float(yaws[i]))
     table = pa.table(rows).replace_schema_metadata({"generator_parameters": params, "seed": str(recipe.seed)})
     table = table.append_column("seed", pa.array([recipe.seed] * table.num_rows, pa.int64()))
     pq.write_table(table, root / GROUND_TRUTH, compression="zstd")
