@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipelines.evaluate_plans import METHODS, contact_error, contact_knot, grid, plan_ee, teacher_on_canonical, trajectory_rms, truth_points
+from pipelines.evaluate_plans import BLEND_VARIANTS, METHODS, contact_error, contact_knot, grid, plan_ee, teacher_on_canonical, trajectory_rms, truth_points
 from pipelines.plan import PlanParams, Skill, make_plan
 from pipelines.runner import run
 from pipelines.stages import default_stages
@@ -56,7 +56,7 @@ def _stats(values) -> str:
 
 def rows() -> list[tuple[str, str, str]]:
     out = []
-    methods = (*METHODS, "promp")
+    methods = (*METHODS, *BLEND_VARIANTS, "promp")
     with tempfile.TemporaryDirectory() as tmp:
         for name in DATASETS:
             art = Path(tmp) / name

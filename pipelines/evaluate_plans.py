@@ -20,6 +20,7 @@ from scipy.interpolate import PchipInterpolator
 from pipelines.plan import PlanParams, Skill, Span, make_plan
 
 METHODS = ("joint_rbf", "blend_skew", "blend_ik")
+BLEND_VARIANTS = ("variance", "per_axis", "objective")  # beyond the thesis, each with the frame-by-frame IK
 
 
 def contact_knot(skill: Skill) -> float:
@@ -34,6 +35,10 @@ def plan_ee(skill: Skill, O: np.ndarray, method: str, exclude: int | None = None
     """End-effector path (T, 3) [m] of a method's plan for O, and extra figures."""
     from pipelines.ik import IKParams, skew
 
+    if method in BLEND_VARIANTS:
+        plan = make_plan(skill, O, PlanParams(blend=method), exclude=exclude)
+        df = plan.table.to_pandas()
+        return df[["ee_x", "ee_y", "ee_z"]].to_numpy(), {}
     if method == "joint_rbf":
         plan = make_plan(skill, O, PlanParams(blend="absolute"), exclude=exclude)
         df = plan.table.to_pandas()

@@ -6,7 +6,8 @@ Upsilon = sigma_abs / (sigma_abs + sigma_obj) in [0, 1]: 0 where every demo is a
 place in the base frame (leaving rest), 1 where every demo is at the same place relative to its
 object (contact). 0/0 (all demos identical in both frames) is defined as 0.5: nothing tells the
 frames apart. Beyond the thesis, `upsilon_var` uses variances (sigma^2), as the product of
-Gaussians of TP-GMM does, so the object frame wins more decisively at contact.
+Gaussians of TP-GMM does, so the object frame wins more decisively at contact; and
+`upsilon_x`, `upsilon_y`, `upsilon_z` weigh each axis by its own spreads.
 """
 
 from __future__ import annotations
@@ -47,6 +48,8 @@ def objectivity(aligned: pa.Table) -> tuple[pa.Table, dict]:
         "upsilon": ratio(s_abs, s_obj),
         "upsilon_var": ratio(s_abs**2, s_obj**2),
     }
+    for j, a in enumerate("xyz"):  # a weight per axis: each axis's own spreads
+        columns[f"upsilon_{a}"] = ratio(spreads(x[:, :, j : j + 1]), spreads(rel[:, :, j : j + 1]))
     schema = OBJECTIVITY.arrow_schema([])
     table = pa.Table.from_arrays([arrow_of(columns[f.name], f.type) for f in schema], schema=schema)
     return table, {"n_demos": int(len(ids)), "undefined_value": UNDEFINED}

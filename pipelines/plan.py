@@ -34,7 +34,7 @@ from schemas.artifacts import PLAN, SKILL_EXEMPLARS, SKILL_OBJECTIVITY, SKILL_TI
 from schemas.errors import EXIT_UNREACHABLE, InvalidInput, InvalidParameter, Problem, SkillError
 
 KERNELS = ("linear", "thin_plate_spline", "cubic", "gaussian")
-BLENDS = ("sigma", "variance", "objective", "absolute")
+BLENDS = ("sigma", "variance", "per_axis", "objective", "absolute")
 SPAN_TOLERANCE = 1e-3  # m: singular values of the centred object points below this are no direction
 FAR_OUTSIDE = 0.2  # a query beyond the hull by more than this fraction of the demos' spread is far outside
 
@@ -43,7 +43,8 @@ FAR_OUTSIDE = 0.2  # a query beyond the hull by more than this fraction of the d
 class PlanParams:
     """kernel: the RBF kernel ('linear' is the thesis's biharmonic; 'auto' picks by leave-one-out
     error among KERNELS); blend: the weight of the objective path: 'sigma' (thesis Upsilon),
-    'variance' (sigma^2 weights), 'objective' (the objective path alone, the IK pulled toward
+    'variance' (sigma^2 weights), 'per_axis' (a weight per axis), 'objective' (the objective
+    path alone, the IK pulled toward
     the joint RBF's posture) or 'absolute' (joint RBF alone, FK of it); timing: interpolate the
     marker times over the object point (a far reach takes longer); smoothing: scipy's RBF
     smoothing (0: exemplars reproduced exactly); orientation_scale: with tracked object
@@ -245,8 +246,13 @@ def make_plan(skill: Skill, O, params: PlanParams = PlanParams(), ik_params=None
 
         rel = rel @ Rotation.from_quat(quat).as_matrix().T  # R rel: back from the object's frame
     x_obj = rel + O
-    ups = {"sigma": skill.objectivity["upsilon"], "variance": skill.objectivity["upsilon_var"], "objective": np.ones(T), "absolute": np.zeros(T)}[params.blend]
-    x_final = x_abs + ups[:, None] * (x_obj - x_abs)
+    if params.blend == "per_axis":
+        weights = np.stack([skill.objectivity[f"upsilon_{a}"] for a in "xyz"], axis=1)
+        ups = weights.max(axis=1)  # the column reports the largest of the three
+    else:
+        ups = {"sigma": skill.objectivity["upsilon"], "variance": skill.objectivity["upsilon_var"], "objective": np.ones(T), "absolute": np.zeros(T)}[params.blend]
+        weights = ups[:, None]
+    x_final = x_abs + weights * (x_obj - x_abs)
     if params.blend == "absolute":
         q, residual, reachable = q_rbf, np.zeros(T), np.ones(T, bool)
         bound = 0.0

@@ -182,6 +182,9 @@ OBJECTIVITY = ArtifactSchema(
         Column("sigma_obj", F64, "m", "spread in the object frame (end effector minus object point)"),
         Column("upsilon", F64, "-", "objectivity sigma_abs / (sigma_abs + sigma_obj), in [0, 1]"),
         Column("upsilon_var", F64, "-", "the same with variances: sigma_abs^2 / (sigma_abs^2 + sigma_obj^2)"),
+        Column("upsilon_x", F64, "-", "Upsilon of the x axis alone (a weight per axis)"),
+        Column("upsilon_y", F64, "-", "Upsilon of the y axis alone"),
+        Column("upsilon_z", F64, "-", "Upsilon of the z axis alone"),
     ),
 )
 
