@@ -24,7 +24,7 @@ def collected_warnings(stages, out: Path) -> list[str]:
     for stage in stages:
         for name in stage.outputs:
             path = out / name
-            if path.exists():
+            if path.exists() and path.suffix == ".parquet":
                 for w in read_metadata(path).get("warnings", []):
                     if w not in seen:
                         seen.append(w)

@@ -30,9 +30,10 @@ DATASET = "dataset"  # the input every DAG starts from: the dataset folder
 
 @dataclass(frozen=True)
 class Output:
-    """What a stage returns for one artifact: a table and the metadata stored with it."""
+    """What a stage returns for one artifact: a table and the metadata stored with it (a
+    `.json` artifact is its metadata alone, written as JSON; its table is ignored)."""
 
-    table: pa.Table
+    table: pa.Table | None
     metadata: dict = field(default_factory=dict)
 
 
@@ -150,7 +151,10 @@ def run(
         if sorted(results) != sorted(s.outputs):
             raise RuntimeError(f"stage {s.name} returned {sorted(results)}, declared {sorted(s.outputs)}")
         for name, output in results.items():
-            write_parquet_atomic(output.table, paths[name], output.metadata)
+            if name.endswith(".json"):
+                write_text_atomic(json.dumps(output.metadata, indent=2, sort_keys=True) + "\n", paths[name])
+            else:
+                write_parquet_atomic(output.table, paths[name], output.metadata)
         write_text_atomic(key, key_file)
         reports.append(StageReport(s.name, "ran", time.perf_counter() - t0))
         log.info("%-12s ran      %6.2f s", s.name, reports[-1].seconds)

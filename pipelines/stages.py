@@ -29,7 +29,9 @@ from schemas.artifacts import (
     CHOICES,
     DEMOS,
     DERIVATIVES,
+    EVALUATION,
     MARKERS,
+    METRICS_FILE,
     OBJECTIVITY,
     SKILL_EXEMPLARS,
     SKILL_OBJECTIVITY,
@@ -172,6 +174,14 @@ def fit_stage(inputs: dict[str, Path], params: None) -> dict[str, Output]:
     }
 
 
+def evaluate_stage(inputs: dict[str, Path], params: None) -> dict[str, Output]:
+    from pipelines.evaluate_stage import evaluate
+
+    artifacts = Path(inputs[DEMOS.file]).parent
+    table, meta, metrics = evaluate(inputs[DATASET], artifacts)
+    return {EVALUATION.file: Output(table, meta), METRICS_FILE: Output(None, metrics)}
+
+
 def default_params(mode: str = "default") -> tuple[SegmentParams, SelectParams, AlignParams]:
     """The time analysis's parameters of a mode: 'thesis' (SPEC sections 4-6 exactly) or
     'default' (ours: every beyond-thesis option that measurement showed better)."""
@@ -200,5 +210,11 @@ def default_stages(
             (DEMOS.file, ALIGNED.file, ALIGNMENT.file, OBJECTIVITY.file),
             (SKILL_EXEMPLARS.file, SKILL_OBJECTIVITY.file, SKILL_TIMING.file),
             fit_stage,
+        ),
+        Stage(
+            "evaluate",
+            (DATASET, DEMOS.file, DERIVATIVES.file, CANDIDATES.file, MARKERS.file, ALIGNED.file, CANONICAL.file, SKILL_EXEMPLARS.file, SKILL_OBJECTIVITY.file, SKILL_TIMING.file),
+            (EVALUATION.file, METRICS_FILE),
+            evaluate_stage,
         ),
     ]

@@ -220,7 +220,17 @@ PLAN = ArtifactSchema(
     per_joint=(Column("{joint}", F64, "rad", "the plan's joint angle (IK result)"), Column("rbf.{joint}", F64, "rad", "the joint RBF's angle")),
 )
 
-SCHEMAS = {s.file: s for s in (DEMOS, DERIVATIVES, CANDIDATES, MARKERS, CHOICES, ALIGNMENT, ALIGNED, CANONICAL, OBJECTIVITY, SKILL_EXEMPLARS, SKILL_OBJECTIVITY, SKILL_TIMING, PLAN)}
+EVALUATION = ArtifactSchema(
+    file="evaluation.parquet",
+    columns=(
+        Column("demo", I32, "-", "the held-out demo"),
+        Column("method", STR, "-", "'joint_rbf', 'blend_skew' or 'blend_ik'"),
+        Column("contact_error", F64, "m", "leave-one-out: hand to object point at the contact marker"),
+    ),
+)
+METRICS_FILE = "metrics.json"
+
+SCHEMAS = {s.file: s for s in (EVALUATION, DEMOS, DERIVATIVES, CANDIDATES, MARKERS, CHOICES, ALIGNMENT, ALIGNED, CANONICAL, OBJECTIVITY, SKILL_EXEMPLARS, SKILL_OBJECTIVITY, SKILL_TIMING, PLAN)}
 
 
 def check_table(table: pa.Table, schema: ArtifactSchema, joint_names: list[str], file: str) -> None:

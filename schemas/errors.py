@@ -29,7 +29,7 @@ class Problem:
     feature: str | None = None
 
     def __str__(self) -> str:
-        parts = [self.file]
+        parts = [self.file] if self.file else []
         if self.demo is not None:
             parts.append(f"demo {self.demo}")
         if self.feature is not None:

@@ -44,10 +44,12 @@ def test_a_changed_dataset_is_recomputed(tmp_path):
     out = tmp_path / "out"
     run(default_stages(), data, out)
     (data / "meta" / "ground_truth.parquet").unlink()  # any byte of the input changes the key
-    statuses = [r.status for r in run(default_stages(), data, out)]
+    reports = run(default_stages(), data, out)
+    statuses = {r.name: r.status for r in reports}
     # ingest reruns; its output is byte-identical (learning never reads the ground truth), so
-    # the content-hash cache keeps every later stage
-    assert statuses == ["ran"] + ["cached"] * (len(statuses) - 1)
+    # the content-hash cache keeps every learning stage; evaluation reads the truth: it reruns
+    assert statuses.pop("ingest") == "ran" and statuses.pop("evaluate") == "ran"
+    assert set(statuses.values()) == {"cached"}
 
 
 @dataclass(frozen=True)
