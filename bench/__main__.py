@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from bench.table import print_table
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -67,11 +69,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         t0 = time.perf_counter()
         rows = getattr(importlib.import_module(module), function)()
-        width = max(len(r[0]) for r in rows)
-        print(f"\n== {title} ({time.perf_counter() - t0:.0f} s)")
-        print(f"{'benchmark'.ljust(width)}  {'measured':<28}  goal / baseline")
-        for name, measured, goal in rows:
-            print(f"{name.ljust(width)}  {measured:<28}  {goal}", flush=True)
+        print_table(rows, f"{title} ({time.perf_counter() - t0:.0f} s)")
     return 0
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from demogen.generate import SCENES, teacher_motion
 from pipelines.ik import IKParams, skew, solve_path
 from pipelines.kinematics import RobotModel
+from bench.table import print_table
 
 T = 1000
 SHIFTS = (0.005, 0.02, 0.04)  # m, the correction at the end of the path
@@ -93,11 +94,7 @@ def rows() -> list[tuple[str, str, str]]:
 
 def main() -> int:
     table = rows()
-    width = max(len(r[0]) for r in table)
-    mwidth = max(len(r[1]) for r in table)
-    print(f"{'benchmark'.ljust(width)}  {'measured'.ljust(mwidth)}  goal / baseline")
-    for name, measured, goal in table:
-        print(f"{name.ljust(width)}  {measured.ljust(mwidth)}  {goal}")
+    print_table(table)
     return 0
 
 

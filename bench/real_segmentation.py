@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+from bench.table import print_table
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "real" / "reach_to_grasp"
@@ -293,11 +294,7 @@ def main() -> int:
         print(f"real recordings not present at {REAL}: nothing to measure")
         return 0
     out = rows()
-    width = max(len(r[0]) for r in out)
-    mwidth = max(len(r[1]) for r in out)
-    print(f"{'benchmark'.ljust(width)}  {'measured'.ljust(mwidth)}  goal / baseline")
-    for name, measured, goal in out:
-        print(f"{name.ljust(width)}  {measured.ljust(mwidth)}  {goal}")
+    print_table(out)
     return 0
 
 

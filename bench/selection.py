@@ -17,6 +17,7 @@ import numpy as np
 
 from pipelines.select import SelectParams, select, select_brute_force, synthetic_demos, valid_choices
 from schemas.errors import InvalidParameter
+from bench.table import print_table
 
 DEMOS = (3, 6, 10, 12)
 SEGMENTS = (4, 8, 12)
@@ -134,11 +135,7 @@ def rows() -> list[tuple[str, str, str]]:
 
 def main() -> int:
     out = rows()
-    width = max(len(r[0]) for r in out)
-    mwidth = max(len(r[1]) for r in out)
-    print(f"{'benchmark'.ljust(width)}  {'measured'.ljust(mwidth)}  goal / baseline")
-    for name, measured, goal in out:
-        print(f"{name.ljust(width)}  {measured.ljust(mwidth)}  {goal}")
+    print_table(out)
     return 0
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.table import print_table
 from pipelines.evaluate_plans import BLEND_VARIANTS, METHODS, contact_error, contact_knot, grid, plan_ee, teacher_on_canonical, trajectory_rms, truth_points
 from pipelines.plan import PlanParams, Skill, make_plan
 from pipelines.runner import run
@@ -126,10 +127,7 @@ def plan_speed() -> list[tuple[str, str, str]]:
 
 
 def main() -> int:
-    table = plan_speed() + rows()
-    width = max(len(r[0]) for r in table)
-    for name, measured, goal in table:
-        print(f"{name.ljust(width)}  {measured:<55}  {goal}", flush=True)
+    print_table(plan_speed() + rows())
     return 0
 
 

@@ -48,6 +48,7 @@ from pipelines.evaluate import PEAK_KNOTS, TOLERANCE, time_figures, truth_marker
 from pipelines.metrics import EMPTY, MarkerScore, score_markers
 from pipelines.runner import run
 from pipelines.stages import default_stages
+from bench.table import print_table
 
 ROOT = Path(__file__).resolve().parents[1]
 DATASETS = sorted(p.name for p in (ROOT / "datasets").iterdir() if (p / "meta" / "info.json").is_file())
@@ -295,11 +296,7 @@ def rows() -> list[tuple[str, str, str]]:
 
 def main() -> int:
     table = rows()
-    width = max(len(r[0]) for r in table)
-    mwidth = max(len(r[1]) for r in table)
-    print(f"{'benchmark'.ljust(width)}  {'measured'.ljust(mwidth)}  goal / baseline")
-    for name, measured, goal in table:
-        print(f"{name.ljust(width)}  {measured.ljust(mwidth)}  {goal}")
+    print_table(table)
     return 0
 
 

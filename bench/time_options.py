@@ -18,6 +18,7 @@ from pipelines.evaluate import time_figures
 from pipelines.metrics import EMPTY
 from pipelines.runner import run
 from pipelines.stages import default_params, default_stages
+from bench.table import print_table
 from schemas.errors import SkillError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,11 +106,7 @@ def rows(verbose: bool = False) -> list[tuple[str, str, str]]:
 
 
 def main() -> int:
-    table = rows(verbose="-v" in sys.argv)
-    width = max(len(r[0]) for r in table)
-    print(f"{'time analysis, 6 datasets'.ljust(width)}  figures (tolerance 50 ms)")
-    for name, measured, extra in table:
-        print(f"{name.ljust(width)}  {measured}  ({extra})")
+    print_table(rows(verbose="-v" in sys.argv), "time analysis, 6 datasets, tolerance 50 ms")
     return 0
 
 

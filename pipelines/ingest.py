@@ -77,20 +77,22 @@ def robot_for(root: Path, info: dict) -> RobotModel:
     return RobotModel.load(str(info.get("robot_type")), urdf if urdf.is_file() else None)
 
 
+def unmoved_frames(ee: np.ndarray, env: np.ndarray, tracked: np.ndarray, params: IngestParams) -> np.ndarray:
+    """(T,) bool: tracked frames before the hand first comes close to the object (not yet
+    moved or occluded by the robot); every tracked frame when too few of those remain."""
+    first = np.median(env[tracked, :3][: max(params.min_object_frames, 10)], axis=0)
+    distance = np.linalg.norm(ee - first, axis=1)
+    near = np.nonzero(distance < params.approach_fraction * distance[0])[0]
+    usable = tracked & (np.arange(len(ee)) < (near[0] if len(near) else len(ee)))
+    return usable if usable.sum() >= params.min_object_frames else tracked
+
+
 def object_point(ee: np.ndarray, env: np.ndarray, params: IngestParams) -> np.ndarray:
     """The demo's object point (3,) [m] from the tracked point env (T, >=3) and the hand ee (T, 3)."""
     tracked = object_tracked(env)
     if not tracked.any():
         return np.full(3, np.nan)
-    xyz = env[:, :3]
-    first = np.median(xyz[tracked][: max(params.min_object_frames, 10)], axis=0)
-    distance = np.linalg.norm(ee - first, axis=1)
-    near = np.nonzero(distance < params.approach_fraction * distance[0])[0]
-    before = np.arange(len(ee)) < (near[0] if len(near) else len(ee))
-    usable = tracked & before
-    if usable.sum() < params.min_object_frames:
-        usable = tracked
-    return np.median(xyz[usable], axis=0)
+    return np.median(env[unmoved_frames(ee, env, tracked, params), :3], axis=0)
 
 
 def object_orientation(ee: np.ndarray, env: np.ndarray, params: IngestParams) -> np.ndarray:
@@ -102,12 +104,7 @@ def object_orientation(ee: np.ndarray, env: np.ndarray, params: IngestParams) ->
     tracked = object_tracked(env) & np.all(np.isfinite(env[:, 3:7]), axis=1)
     if not tracked.any():
         return np.full(4, np.nan)
-    xyz = env[:, :3]
-    first = np.median(xyz[tracked][: max(params.min_object_frames, 10)], axis=0)
-    distance = np.linalg.norm(ee - first, axis=1)
-    near = np.nonzero(distance < params.approach_fraction * distance[0])[0]
-    usable = tracked & (np.arange(len(ee)) < (near[0] if len(near) else len(ee)))
-    q = env[usable if usable.sum() >= params.min_object_frames else tracked, 3:7]
+    q = env[unmoved_frames(ee, env, tracked, params), 3:7]
     q = q * np.where(q @ q[0] < 0, -1.0, 1.0)[:, None]  # q and -q are one rotation
     mean = q.mean(axis=0)
     return mean / np.linalg.norm(mean)
@@ -129,9 +126,7 @@ def touch_point(t: np.ndarray, ee: np.ndarray, tactile: np.ndarray, params: Inge
         return None
     contact = tactile > rest + 0.25 * (top - rest)
     speed = np.linalg.norm(np.gradient(ee, t, axis=0), axis=1)
-    from scipy.ndimage import uniform_filter1d
-
-    speed = uniform_filter1d(speed, size=9)  # the raw differences of quantised joints are noisy
+    speed = np.convolve(np.pad(speed, 4, mode="edge"), np.ones(9) / 9, mode="valid")  # quantised joints: noisy differences
     still = speed < params.still_fraction * float(np.max(speed))
     touching = contact & still
     if touching.sum() < params.min_touch_frames:
