@@ -13,6 +13,8 @@ import hashlib
 import inspect
 import json
 import logging
+import sys
+import threading
 import time
 from dataclasses import asdict, dataclass, field, is_dataclass
 from pathlib import Path
@@ -55,6 +57,41 @@ class StageReport:
     name: str
     status: str  # 'ran' or 'cached'
     seconds: float
+
+
+class progress:
+    """While a stage runs longer than a second, show that it is running (stderr): a line
+    updated in place on a terminal, one line otherwise."""
+
+    def __init__(self, name: str, after: float = 1.0):
+        self.name, self.after = name, after
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._show, daemon=True)
+
+    def _show(self) -> None:
+        t0 = time.perf_counter()
+        if self._stop.wait(self.after):
+            return
+        tty = sys.stderr.isatty()
+        while True:
+            elapsed = time.perf_counter() - t0
+            if tty:
+                sys.stderr.write(f"\r{self.name:<12} running  {elapsed:5.1f} s")
+            else:
+                sys.stderr.write(f"{self.name:<12} running (over {self.after:.0f} s)...\n")
+            sys.stderr.flush()
+            if not tty or self._stop.wait(0.5):
+                break
+        if tty:
+            sys.stderr.write("\r" + " " * 40 + "\r")
+
+    def __enter__(self) -> "progress":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
 
 
 def order(stages: list[Stage]) -> list[Stage]:
@@ -127,6 +164,8 @@ def run(
     last = names.index(stop) if stop else len(names) - 1
     out_dir = Path(out_dir)
     cache_dir = out_dir / ".cache"
+    for stale in list(out_dir.glob("**/.*.tmp")) if out_dir.exists() else []:
+        stale.unlink()  # the temporary file of a killed run: never an artifact
     paths: dict[str, Path] = {DATASET: Path(dataset)}
     for s in ordered:
         for o in s.outputs:
@@ -147,7 +186,8 @@ def run(
             continue
         if key_file.exists():
             key_file.unlink()  # outputs are about to change: the old key no longer vouches for them
-        results = s.compute({i: paths[i] for i in s.inputs}, s.params)
+        with progress(s.name):
+            results = s.compute({i: paths[i] for i in s.inputs}, s.params)
         if sorted(results) != sorted(s.outputs):
             raise RuntimeError(f"stage {s.name} returned {sorted(results)}, declared {sorted(s.outputs)}")
         for name, output in results.items():

@@ -111,3 +111,30 @@ def test_learn_cli_default_dataset_and_errors(tmp_path):
     unwritable = learn("--artifacts", str(locked / "sub"))
     assert unwritable.returncode == 2 and "Traceback" not in unwritable.stderr
     assert unwritable.stderr.startswith("error: ")
+
+
+@pytest.mark.slow
+def test_a_run_killed_mid_way_resumes_to_the_artifacts_of_a_clean_run(tmp_path):
+    import os
+    import signal
+    import time
+
+    clean = tmp_path / "clean"
+    assert learn("--artifacts", str(clean)).returncode == 0
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "pipelines.learn", "--artifacts", str(killed)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while not (killed / "aligned.parquet").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "metrics.json").exists()  # killed before the end
+    finished = [p.name for p in killed.glob("*.parquet")]
+    assert "demos.parquet" in finished
+    resumed = learn("--artifacts", str(killed))
+    assert resumed.returncode == 0, resumed.stderr
+    files = sorted(p.relative_to(clean) for p in clean.rglob("*") if p.is_file() and ".cache" not in p.parts)
+    assert files == sorted(p.relative_to(killed) for p in killed.rglob("*") if p.is_file() and ".cache" not in p.parts)
+    for f in files:
+        assert (clean / f).read_bytes() == (killed / f).read_bytes(), f
+    assert not list(killed.rglob(".*.tmp"))
