@@ -12,7 +12,9 @@ SKILL ?= artifacts/leonardo_button_press
 OBJECT ?= -0.06 0.145 0.0925
 PLAN ?=
 
-.PHONY: setup learn plan test test-fast data validate bench import-real doctor clean
+REPO_ID ?=
+
+.PHONY: publish setup learn plan test test-fast data validate bench import-real doctor clean
 
 setup: $(STAMP)
 
@@ -29,6 +31,9 @@ learn: $(STAMP)
 
 plan: $(STAMP)
 	$(PY) -m pipelines.plan $(SKILL) --object $(OBJECT) $(if $(PLAN),--plan $(PLAN),)
+
+publish: $(STAMP)
+	$(PY) -m pipelines.publish $(DATASET) --repo-id "$(REPO_ID)" $(if $(DRY_RUN),--dry-run,)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
