@@ -227,6 +227,7 @@ def record(artifacts: Path, out: Path, name: str, plan_points: int = 3) -> Path:
         rec.flush()
         rec.disconnect()
         del rec
+        os.chmod(tmp, 0o644)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
