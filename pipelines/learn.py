@@ -31,6 +31,31 @@ def collected_warnings(stages, out: Path) -> list[str]:
     return seen
 
 
+def write_reports(stages, out: Path, folder: Path, name: str, reports, warnings: list[str]) -> bool:
+    """The HTML report and the Rerun recording of a run, unless the ones there already match
+    the artifacts (the stages' cache keys). Returns whether anything was written."""
+    import hashlib
+
+    from pipelines.io import write_text_atomic
+
+    keys = "".join((out / ".cache" / f"{s.name}.key").read_text() for s in stages if (out / ".cache" / f"{s.name}.key").exists())
+    key = hashlib.sha256(keys.encode()).hexdigest()
+    key_file = folder / ".key"
+    html, rrd = folder / "index.html", folder / f"{name}.rrd"
+    if key_file.exists() and key_file.read_text() == key and html.exists() and rrd.exists():
+        return False
+    from pipelines.recording import record
+    from pipelines.report import write_report
+
+    params = {s.name: s.params for s in stages if s.params is not None}
+    params = {k: (v.__dict__ if hasattr(v, "__dict__") else v) for k, v in params.items()}
+    timings = {r.name: r.seconds for r in reports}
+    write_report(out, html, name, params=params, timings=timings, warnings=warnings)
+    record(out, folder, name)
+    write_text_atomic(key, key_file)
+    return True
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pipelines.learn", description=__doc__)
     parser.add_argument("dataset", nargs="?", type=Path, default=DEFAULT_DATASET, help="LeRobot v3.0 demo dataset folder")
@@ -39,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--until", dest="stop", default=None, help="last stage to run")
     parser.add_argument("--force", action="store_true", help="recompute even cached stages")
     parser.add_argument("--mode", choices=("default", "thesis"), default="default", help="time analysis: ours (default) or the thesis's exactly")
+    parser.add_argument("--reports", type=Path, default=Path("reports"), help="folder of the reports (default reports/): <name>/index.html and <name>/<name>.rrd")
+    parser.add_argument("--no-report", action="store_true", help="skip the HTML report and the Rerun recording")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     from pipelines.runner import run
@@ -63,8 +90,16 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"error: {exc.filename or out}: {exc.strerror or exc} (is the output folder writable?)", file=sys.stderr)
         return EXIT_BAD_INPUT
-    for line in collected_warnings(stages, out):
+    warnings = collected_warnings(stages, out)
+    for line in warnings:
         print(f"warning: {line}", file=sys.stderr)
+    if not args.no_report and (args.stop is None or args.stop == stages[-1].name):
+        try:
+            reported = write_reports(stages, out, args.reports / name, name, reports, warnings)
+        except OSError as exc:
+            print(f"error: {exc.filename or args.reports}: {exc.strerror or exc} (is the reports folder writable?)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"report {'cached' if not reported else 'written'}: {args.reports / name}/index.html, {name}.rrd", file=sys.stderr)
     ran = sum(r.status == "ran" for r in reports)
     print(f"learned {name}: {len(reports)} stages ({ran} ran, {len(reports) - ran} cached) in {time.perf_counter() - t0:.2f} s -> {out}/")
     return 0

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import html
+import itertools
 import json
 import math
 import os
@@ -96,6 +97,9 @@ def _tick_label(v: float) -> str:
     if a >= 1e4 or a < 1e-3:
         return f"{v:.1e}"
     return f"{v:.4g}"
+
+
+_CLIP_IDS = itertools.count()  # unique in the process; _stable_ids renumbers them per report
 
 
 class Panel:
@@ -182,8 +186,8 @@ class Panel:
             out.append(f'<text x="{L + pw / 2:.1f}" y="{H - 4}" font-size="11" text-anchor="middle">{_esc(self.xlabel)}</text>')
         if self.ylabel:
             out.append(f'<text x="12" y="{T + ph / 2:.1f}" font-size="11" text-anchor="middle" transform="rotate(-90 12 {T + ph / 2:.1f})">{_esc(self.ylabel)}</text>')
-        out.append(f'<clipPath id="c{id(self) % 10**9}"><rect x="{L}" y="{T}" width="{pw}" height="{ph}"/></clipPath>')
-        clip = f"c{id(self) % 10**9}"
+        clip = f"c{next(_CLIP_IDS)}"
+        out.append(f'<clipPath id="{clip}"><rect x="{L}" y="{T}" width="{pw}" height="{ph}"/></clipPath>')
         body = []
         for v, color, dash, width in self.vlines:
             px = _f(float(X(v)))
@@ -223,7 +227,7 @@ def _figure(fid: str, caption: str, panels: list[str], legend: list[tuple[str, s
 
 
 def _stable_ids(text: str) -> str:
-    """clipPath ids from id(self) differ between runs: renumber them in order of appearance."""
+    """clipPath ids from the process-wide counter differ between reports: renumber them in order of appearance."""
     import re
 
     mapping: dict[str, str] = {}
@@ -267,6 +271,9 @@ def fig_msv(art: Path, demos: pd.DataFrame) -> str:
         p = Panel(f"demo {int(d)}", "t [s]", f"{col} [m²/s²]", width=370, height=200)
         p.line(g.t, g[col], "#1f77b4", 1.2)
         th = thresholds.get(str(int(d)), {})
+        peak = float(np.nanmax(g[col].to_numpy())) if len(g) else 1.0
+        if th and math.isfinite(th.get("ck", float("nan"))) and peak > 2.5 * th["ck"] > 0:
+            p.ylim = (0.0, 2.5 * float(th["ck"]))  # the thresholds readable; the peaks are cut
         if th:
             p.hline(th.get("c", float("nan")), "#2ca02c", "4 3", "c")
             p.hline(th.get("ck", float("nan")), "#d62728", "6 3", "c·k" + (" (fallback)" if th.get("fallback") else ""))
@@ -275,7 +282,8 @@ def fig_msv(art: Path, demos: pd.DataFrame) -> str:
         panels.append(p.svg())
     caption = (
         f"<b>Thesis Fig 4-3.</b> Mean squared velocity ({_esc(col)}, segment source '{_esc(source)}') per demo, "
-        "with the thresholds c (green) and c·k (red) and the candidate segment markers (begin orange, end purple)."
+        "with the thresholds c (green) and c·k (red) and the candidate segment markers (begin orange, end purple); "
+        "the y axis is cut at 2.5·c·k so the thresholds stay readable."
     )
     return _figure("fig-4-3", caption, panels, [("MSV", "#1f77b4"), ("c", "#2ca02c"), ("c·k", "#d62728"), ("candidate begin", "#ff7f0e"), ("candidate end", "#9467bd")])
 

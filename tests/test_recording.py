@@ -114,8 +114,9 @@ def test_recording_values_match_the_artifacts(recorded):
     n_chosen = (pd.read_parquet(art / "markers.parquet")["demo"] == d0["demo"].iloc[0]).sum()
     assert len(_column(chunks, f"/demos/{label}/markers/begin", "Scalars:scalars")) == n_chosen
 
-    points = np.asarray(_column(chunks, "/world/objects", "Points3D:positions"), float)
-    assert points.shape == (demos["demo"].nunique(), 3)
+    points = _column(chunks, "/world/objects", "Points3D:positions")
+    assert len(points) == 1  # one static row holding every demo's object point
+    assert np.asarray(points[0], float).shape == (demos["demo"].nunique(), 3)
 
     strips = _column(chunks, "/world/plans/0/robot", "LineStrips3D:strips")
     assert len(strips) > 1
