@@ -47,7 +47,32 @@ def bench_ingest() -> list[tuple[str, str, str]]:
     ]
 
 
+def bench_learn() -> list[tuple[str, str, str]]:
+    """make learn on the default dataset: a first run into empty folders, then a rerun."""
+    import tempfile
+
+    def timed(args: list[str]) -> float:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "pipelines.learn", *args], cwd=ROOT, capture_output=True, check=True)
+        return time.perf_counter() - t0
+
+    with tempfile.TemporaryDirectory() as tmp:
+        args = ["--artifacts", f"{tmp}/a", "--reports", f"{tmp}/r"]
+        first = timed(args)
+        again = min(timed(args) for _ in range(3))
+        digest = {p.name: p.read_bytes() for p in Path(f"{tmp}/a").glob("*.parquet")}
+        with tempfile.TemporaryDirectory() as tmp2:
+            subprocess.run([sys.executable, "-m", "pipelines.learn", "--artifacts", f"{tmp2}/a", "--no-report"], cwd=ROOT, capture_output=True, check=True)
+            same = all((Path(f"{tmp2}/a") / n).read_bytes() == b for n, b in digest.items())
+    return [
+        ("make learn, first run (venv ready, empty artifacts), report and .rrd included", f"{first:.2f} s", "goal <= 5 s"),
+        ("make learn, second run (recomputes nothing)", f"{again:.2f} s", "goal <= 1 s"),
+        ("artifacts of two runs byte-identical", "yes" if same else "NO", "goal: yes"),
+    ]
+
+
 SECTIONS = (
+    ("make learn", "bench.__main__", "bench_learn"),
     ("ingest", "bench.__main__", "bench_ingest"),
     ("marker selection: fast exact search beside brute force", "bench.selection", "rows"),
     ("time analysis: ours beside ruptures, plain averaging and DBA", "bench.time_baselines", "rows"),

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
-from scipy.interpolate import PchipInterpolator
 
 from pipelines.derivatives import velocities
 from pipelines.io import arrow_of
@@ -57,6 +56,8 @@ class Warp:
     t_knots: np.ndarray
 
     def __call__(self, tau: np.ndarray) -> np.ndarray:
+        from scipy.interpolate import PchipInterpolator
+
         return np.clip(PchipInterpolator(self.tau_knots, self.t_knots)(tau), self.t_knots[0], self.t_knots[-1])
 
 
@@ -92,6 +93,8 @@ def object_frame(x: np.ndarray, O: np.ndarray, quat: np.ndarray) -> np.ndarray:
 
 def resample(t_demo: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
     """values (T, C) sampled at t_demo, evaluated at t by PCHIP (time-domain resampling)."""
+    from scipy.interpolate import PchipInterpolator
+
     return PchipInterpolator(t_demo, values, axis=0, extrapolate=False)(np.clip(t, t_demo[0], t_demo[-1]))
 
 

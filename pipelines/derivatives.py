@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
-from scipy.interpolate import make_lsq_spline
 
 from pipelines.io import arrow_of
 from schemas.artifacts import DERIVATIVES
@@ -55,6 +54,8 @@ def finite_difference(t: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def smooth(t: np.ndarray, v: np.ndarray, knot_spacing: float) -> np.ndarray:
     """Least-squares cubic spline through v (T, w) with knots every knot_spacing [s], at t."""
+    from scipy.interpolate import make_lsq_spline  # imported here: a cached rerun never needs scipy
+
     t0, t1 = float(t[0]), float(t[-1])
     interior = np.arange(t0 + knot_spacing, t1 - 0.5 * knot_spacing, knot_spacing)
     knots = np.concatenate([[t0] * 4, interior, [t1] * 4])

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from pipelines.kinematics import RobotModel
 from schemas.artifacts import DEMOS
 from schemas.dataset import (
     ACTION,
@@ -73,6 +72,8 @@ class Ingested:
 
 def robot_for(root: Path, info: dict) -> RobotModel:
     """The robot model of a dataset: its own meta/robot.urdf wins over the built-in one."""
+    from pipelines.kinematics import RobotModel  # pinocchio: imported only when ingest runs
+
     urdf = Path(root) / ROBOT_URDF
     return RobotModel.load(str(info.get("robot_type")), urdf if urdf.is_file() else None)
 

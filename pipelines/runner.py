@@ -23,7 +23,16 @@ from typing import Any, Callable
 import pyarrow as pa
 
 from pipelines.io import file_digest, tree_digest, write_parquet_atomic, write_text_atomic
-from schemas.errors import InvalidParameter
+from schemas.errors import InvalidParameter, SkillError
+
+
+class StageFailed(SkillError):
+    """A stage raised something other than a contract error; carries the stage and the error."""
+
+    def __init__(self, stage: str, error: BaseException):
+        self.stage, self.error = stage, error
+        detail = str(error).splitlines()[0] if str(error) else ""
+        super().__init__(f"stage {stage} failed: {type(error).__name__}: {detail} (completed artifacts are kept; nothing partial was written)")
 
 log = logging.getLogger("skill")
 
@@ -187,7 +196,12 @@ def run(
         if key_file.exists():
             key_file.unlink()  # outputs are about to change: the old key no longer vouches for them
         with progress(s.name):
-            results = s.compute({i: paths[i] for i in s.inputs}, s.params)
+            try:
+                results = s.compute({i: paths[i] for i in s.inputs}, s.params)
+            except SkillError:
+                raise
+            except Exception as exc:  # a bug or an unexpected input: one line naming the stage
+                raise StageFailed(s.name, exc) from exc
         if sorted(results) != sorted(s.outputs):
             raise RuntimeError(f"stage {s.name} returned {sorted(results)}, declared {sorted(s.outputs)}")
         for name, output in results.items():

@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import pyarrow as pa
-from scipy.signal import find_peaks
 
 from pipelines.derivatives import THESIS_TACTILE_FACTOR
 from pipelines.io import arrow_of
@@ -47,6 +46,13 @@ NOISE_PEAK = 25.0  # an extra scale's c*k must exceed this times the MSV of a st
 NOISE_QUANTILE = 0.1  # the still MSV: this quantile of the demo's MSV
 SCALE_STEP = 4.0  # each extra scale divides c and c*k by this (over-complete candidates)
 EDGE_LOW, EDGE_HIGH = 0.08, 0.75  # the part of a speed edge that is fitted (fractions of its peak)
+def find_peaks(x, **kwargs):
+    """scipy.signal.find_peaks, imported on first use (a cached rerun never needs scipy)."""
+    from scipy.signal import find_peaks as scipy_find_peaks
+
+    return scipy_find_peaks(x, **kwargs)
+
+
 SOURCES = ("auto", "ee", "cmd_ee", "joint", "ee+joint")
 TACTILE_TERMS = ("none", "thesis", "weighted")
 REFINE_FITS = ("speed", "position", "both")

@@ -71,11 +71,16 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from schemas.errors import InvalidParameter
 
 MODES = ["default", "thesis"]
+
+
+def PchipInterpolator(*args, **kwargs):  # noqa: N802 (scipy's class, imported on first use)
+    from scipy.interpolate import PchipInterpolator as scipy_pchip
+
+    return scipy_pchip(*args, **kwargs)
 JOINT_MAX_CHOICES = 20_000  # valid choices of one demo above which the joint search is not tried (memory)
 
 

@@ -91,6 +91,18 @@ def test_a_stage_that_raises_leaves_completed_artifacts_and_no_partial_one(tmp_p
     assert sorted(p.name for p in tmp_path.iterdir()) == [".cache", "a.parquet"]
 
 
+def test_a_stage_with_a_bug_stops_with_one_line_naming_it(tmp_path):
+    from pipelines.runner import StageFailed
+
+    def bug(inputs, params):
+        return {"b.parquet": Output(pa.table({"x": [1]}).column("nope"))}  # KeyError inside the stage
+
+    a = Stage("a", (DATASET,), ("a.parquet",), lambda i, p: {"a.parquet": Output(pa.table({"x": [1]}))})
+    with pytest.raises(StageFailed, match=r"stage b failed: KeyError: .*completed artifacts are kept"):
+        run([a, Stage("b", ("a.parquet",), ("b.parquet",), bug)], DATASETS / "leonardo_button_press", tmp_path)
+    assert (tmp_path / "a.parquet").exists() and not (tmp_path / "b.parquet").exists()
+
+
 def test_learn_cli_default_dataset_and_errors(tmp_path):
     ok = learn("--artifacts", str(tmp_path / "out"))
     assert ok.returncode == 0, ok.stderr

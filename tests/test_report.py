@@ -168,6 +168,20 @@ def _png_colours(path: Path) -> int:
 
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+# The browser's own background traffic (updates, accounts, time) is turned off, and every host
+# name resolves to nothing: a render test must never reach the network.
+OFFLINE_FLAGS = [
+    "--headless",
+    "--disable-gpu",
+    "--no-sandbox",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--host-resolver-rules=MAP * ~NOTFOUND",
+]
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed")
@@ -175,13 +189,37 @@ def test_renders_in_headless_chromium(report, tmp_path):
     path, _, _ = report
     png = tmp_path / "report.png"
     subprocess.run(
-        [CHROMIUM, "--headless", "--disable-gpu", "--no-sandbox", f"--screenshot={png}", "--window-size=1200,3000", path.resolve().as_uri()],
+        [CHROMIUM, *OFFLINE_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={png}", "--window-size=1200,3000", path.resolve().as_uri()],
         check=True,
         timeout=120,
         capture_output=True,
     )
     assert png.is_file() and png.stat().st_size > 10_000
     assert _png_colours(png) > 16
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium is not installed")
+def test_the_page_logs_no_console_error_and_requests_nothing(report, tmp_path):
+    import json
+
+    path, _, _ = report
+    net = tmp_path / "net.json"
+    out = subprocess.run(
+        [CHROMIUM, *OFFLINE_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0", f"--log-net-log={net}", "--dump-dom", path.resolve().as_uri()],
+        check=True,
+        timeout=120,
+        capture_output=True,
+        text=True,
+    )
+    assert "<figure" in out.stdout  # the page loaded and parsed
+    assert "CONSOLE" not in out.stderr and "Uncaught" not in out.stderr
+    log = json.loads(net.read_text())
+    page_requests = {
+        e["params"]["url"]
+        for e in log["events"]
+        if "url" in e.get("params", {}) and e["params"].get("initiator", "") not in ("", "not an origin")  # browser-internal: no origin
+    }
+    assert all(url.startswith("file://") for url in page_requests), page_requests
 
 
 def test_png_colour_counter(tmp_path):

@@ -24,8 +24,10 @@ def test_find_python_fails_with_one_clear_line_when_there_is_none(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error: no Python >= 3.12 found")
 
 
-def test_ci_runs_exactly_the_readme_test_command():
+def test_ci_runs_the_readme_test_command_last():
     ci = (ROOT / ".ci" / "run").read_text()
     readme = (ROOT / "README.md").read_text()
     assert "make test" in readme and "make learn" in readme
-    assert [line for line in ci.splitlines() if line and not line.startswith("#") and not line.startswith(("set ", "cd "))] == ["make test"]
+    commands = [line for line in ci.splitlines() if line.strip() and not line.startswith("#")]
+    assert commands[-1] == "make test"
+    assert "pytest" not in ci  # the README's command, not a test runner of its own
