@@ -20,6 +20,10 @@ from conftest import DATASETS, ROOT
 
 
 def learn(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    """python -m pipelines.learn; reports go next to the artifacts, never into the repository."""
+    args = list(args)
+    if "--artifacts" in args and "--reports" not in args:
+        args += ["--reports", str(Path(args[args.index("--artifacts") + 1]).parent / "reports")]
     return subprocess.run([sys.executable, "-m", "pipelines.learn", *args], cwd=cwd, capture_output=True, text=True)
 
 
@@ -134,7 +138,7 @@ def test_a_run_killed_mid_way_resumes_to_the_artifacts_of_a_clean_run(tmp_path):
     clean = tmp_path / "clean"
     assert learn("--artifacts", str(clean)).returncode == 0
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "pipelines.learn", "--artifacts", str(killed)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen([sys.executable, "-m", "pipelines.learn", "--artifacts", str(killed), "--reports", str(tmp_path / "reports")], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 60
     while not (killed / "aligned.parquet").exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.01)

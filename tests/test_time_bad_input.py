@@ -45,7 +45,7 @@ def _write(tmp_path, name, arrays, robot):
 
 
 def _learn(root, out):
-    return subprocess.run([sys.executable, "-m", "pipelines.learn", str(root), "--artifacts", str(out)], cwd=ROOT, capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "pipelines.learn", str(root), "--artifacts", str(out), "--reports", str(out.parent / "reports")], cwd=ROOT, capture_output=True, text=True)
 
 
 def test_a_demo_that_never_moves_is_left_out_with_a_warning(tmp_path, parts):
