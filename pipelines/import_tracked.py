@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import sys
 import time
 from collections import Counter
@@ -418,10 +417,6 @@ def import_tracked(
         raise InvalidInput(
             Problem(str(src), f"no movement could be imported ({len(records)} selected; rejected: {report.rejected_by_reason()})")
         )
-    staging = out_root.with_name(out_root.name + ".import")
-    shutil.rmtree(staging, ignore_errors=True)
-    out_root.parent.mkdir(parents=True, exist_ok=True)
-    write_dataset(staging, f"local/{out_root.name}", params.fps, ROBOT_TYPE, {EE_POSITION: ["x", "y", "z"]}, demos)
     accepted = report.accepted
     adverbs = {
         "episode_index": pa.array([r.episode_index for r in accepted], pa.int64()),
@@ -431,11 +426,9 @@ def import_tracked(
         "object_size_m": pa.array([OBJECT_SIZE_M.get(r.object_size, math.nan) for r in accepted], pa.float64()),
         "time_offset_s": pa.array([r.time_offset_s for r in accepted], pa.float64()),
     }
-    pq.write_table(pa.table(adverbs), staging / ADVERBS)
-    pq.write_table(report_table(records), staging / IMPORT_REPORT)
-    if out_root.exists():
-        shutil.rmtree(out_root)
-    staging.rename(out_root)
+    out_root.parent.mkdir(parents=True, exist_ok=True)
+    meta = {ADVERBS: pa.table(adverbs), IMPORT_REPORT: report_table(records)}
+    write_dataset(out_root, f"local/{out_root.name}", params.fps, ROBOT_TYPE, {EE_POSITION: ["x", "y", "z"]}, demos, meta)
     report.wall_s = time.perf_counter() - t0
     return report
 

@@ -3,9 +3,10 @@
 A dataset is a LeRobot v3.0 folder. Two kinds:
 
 - a *joint* dataset (a robot was teleoperated): `observation.state` and `action` [n_joints]
-  (rad, `names` = the robot model's joint names), `observation.tactile` [n_taxels] (raw
-  counts), `observation.environment_state` [3] or [7] (object point, m, robot base frame,
-  optionally a unit quaternion x, y, z, qx, qy, qz, qw);
+  (rad, `names` = the robot model's joint names), `observation.environment_state` [3] or [7]
+  (object point, m, robot base frame, optionally a unit quaternion x, y, z, qx, qy, qz, qw),
+  and `observation.tactile` [n_taxels] (raw counts) where the recording had a touch sensor
+  (a motion-capture file has none; the tactile term and the touch point are then off);
 - a *tracked-point* dataset (motion capture of a person, no joints): `observation.ee_position`
   [3] (the tracked end effector, m) and optionally `observation.environment_state`.
 
@@ -39,7 +40,7 @@ MIN_DEMO_DURATION = 1.0  # s
 LEROBOT_INDEX_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 
 # feature -> allowed shapes (None: any width >= 1, set from the robot or the sensor)
-JOINT_FEATURES: dict[str, tuple | None] = {STATE: None, ACTION: None, TACTILE: None, ENVIRONMENT_STATE: ((3,), (7,))}
+JOINT_FEATURES: dict[str, tuple | None] = {STATE: None, ACTION: None, ENVIRONMENT_STATE: ((3,), (7,))}
 TRACKED_POINT_FEATURES: dict[str, tuple | None] = {EE_POSITION: ((3,),)}
 OPTIONAL_FEATURES: dict[str, tuple | None] = {ENVIRONMENT_STATE: ((3,), (7,)), TACTILE: None, ACTION: None}
 

@@ -13,8 +13,12 @@ import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 VIDEO_BACKEND = "pyav"  # we store no video; naming a backend keeps torchcodec's loader quiet
 
@@ -49,8 +53,10 @@ def write_dataset(
     robot_type: str,
     names: dict[str, list[str]],
     demos: list[DemoArrays],
+    meta_tables: dict[str, "pa.Table"] | None = None,
 ) -> Path:
-    """Write `demos` as a LeRobot v3.0 dataset at `root` (replaced when it exists).
+    """Write `demos` as a LeRobot v3.0 dataset at `root` (replaced when it exists), with
+    `meta_tables` (path under the dataset, e.g. "meta/import_report.parquet" -> table) beside.
 
     Written into a temporary sibling folder and renamed when complete, so a killed run leaves
     no half-written dataset. `meta/stats.json` is rewritten with its keys in feature order
@@ -81,6 +87,11 @@ def write_dataset(
         ds.save_episode()
     ds.finalize()
     canonicalize_stats(tmp)
+    if meta_tables:
+        import pyarrow.parquet as pq
+
+        for rel, table in meta_tables.items():
+            pq.write_table(table, tmp / rel)
     if root.exists():
         shutil.rmtree(root)
     tmp.rename(root)

@@ -189,8 +189,8 @@ def fps_nan(root: Path) -> None:
     edit_info(root, lambda info: info.update(fps=float("nan")))
 
 
-def tactile_feature_removed(root: Path) -> None:
-    edit_info(root, lambda info: info["features"].pop(TACTILE))
+def action_feature_removed(root: Path) -> None:
+    edit_info(root, lambda info: info["features"].pop(ACTION))
 
 
 def features_not_object(root: Path) -> None:
@@ -267,7 +267,7 @@ CASES = [
     Case("codebase_v21", version_v21, "codebase_version is 'v2.1', expected 'v3.0'", INFO, None, "codebase_version"),
     Case("fps_zero", fps_zero, "fps must be a positive number of frames per second, got 0", INFO, None, "fps"),
     Case("fps_nan", fps_nan, "fps must be a positive number of frames per second, got nan", INFO, None, "fps"),
-    Case("required_feature_missing", tactile_feature_removed, "required feature missing (a joint dataset needs", INFO, None, TACTILE),
+    Case("required_feature_missing", action_feature_removed, "required feature missing (a joint dataset needs", INFO, None, ACTION),
     Case("features_not_object", features_not_object, "has no 'features' object", INFO, None, "features"),
     Case("env_shape_2", env_shape_2, "shape is [2], expected one of [[3], [7]]", INFO, None, ENV),
     Case("shape_not_1d", state_shape_2d, "shape is [9, 1], expected one dimension [width]", INFO, None, STATE),
