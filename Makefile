@@ -14,7 +14,15 @@ PLAN ?=
 
 REPO_ID ?=
 
-.PHONY: publish setup learn plan test test-fast data validate bench import-real doctor clean
+# make import CAPTURE="a.bvh b.bvh" OUT=datasets/mine [OBJECT="x y z" | OBJECTS=objects.csv] [MAPPING=...] [MEASURED="a.sky b.sky"] [TASK=...]
+CAPTURE ?= tests/data/capture/cmu_pirouette_head.bvh
+OUT ?= build/imported
+OBJECTS ?=
+MAPPING ?=
+MEASURED ?=
+TASK ?= demonstration
+
+.PHONY: publish setup learn plan test test-fast data validate bench import import-real doctor clean
 
 setup: $(STAMP)
 
@@ -49,6 +57,10 @@ validate: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench
+
+import: $(STAMP)
+	$(PY) -m pipelines.import_capture $(CAPTURE) --out $(OUT) --task "$(TASK)" \
+		$(if $(OBJECTS),--objects $(OBJECTS),--object $(OBJECT)) $(if $(MAPPING),--mapping $(MAPPING),) $(if $(MEASURED),--measured $(MEASURED),)
 
 import-real: $(STAMP)
 	$(PY) -m pipelines.import_tracked ../shared/real/reach_to_grasp --out build/reach_to_grasp

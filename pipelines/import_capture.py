@@ -74,8 +74,10 @@ def resample(t_src: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray
 
 
 def hold(t_src: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """The latest sample at or before each t (a sensor value is held until the next update)."""
-    k = np.clip(np.searchsorted(t_src, t + 1e-9, side="right") - 1, 0, len(t_src) - 1)
+    """The latest sample at or before each t (a sensor value is held until the next update);
+    'at' within GRID_TOLERANCE of a frame, as float32 timestamps miss k / fps by a little."""
+    slack = GRID_TOLERANCE * (float(np.median(np.diff(t))) if len(t) > 1 else 0.0) + 1e-12
+    k = np.clip(np.searchsorted(t_src, t + slack, side="right") - 1, 0, len(t_src) - 1)
     return values[k]
 
 
