@@ -24,7 +24,7 @@ from pipelines.kinematics import RobotModel
 from pipelines.retarget import Mapping, Retargeting, bind, default_mapping, segment_globals
 from pipelines.sky import TACTILE_CHANNEL, SkyChannel, SkyTrial, write_sky
 from schemas.dataset import ACTION, STATE, TACTILE, read_frames, validate_dataset
-from schemas.errors import EXIT_BAD_INPUT, InvalidParameter, SkillError
+from schemas.errors import InvalidParameter, run_cli
 
 # parent of each exported segment; Spine and RightShoulder drive no joint (folded on import)
 SKELETON = (
@@ -143,17 +143,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mapping", type=Path, default=None, help="for bvh (default schemas/robots/<robot>.mocap.toml)")
     parser.add_argument("--feature", default=ACTION, help=f"joint angles to write: {ACTION} (default) or {STATE}")
     args = parser.parse_args(argv)
-    try:
+
+    def action() -> int:
         written = export_capture(args.dataset, args.out, args.format, args.mapping, args.feature)
-    except SkillError as exc:
-        for line in str(exc).splitlines() or [type(exc).__name__]:
-            print(f"error: {line}", file=sys.stderr)
-        return exc.exit_status
-    except OSError as exc:
-        print(f"error: {exc.filename or args.out}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    print(f"wrote {len(written)} {args.format} files to {args.out}")
-    return 0
+        print(f"wrote {len(written)} {args.format} files to {args.out}")
+        return 0
+
+    return run_cli(action, str(args.out))
 
 
 if __name__ == "__main__":

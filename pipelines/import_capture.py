@@ -37,7 +37,7 @@ from pipelines.kinematics import RobotModel
 from pipelines.retarget import Mapping, bind, default_mapping, retarget
 from pipelines.sky import TACTILE_CHANNEL, SkyTrial, read_sky
 from schemas.dataset import ACTION, ENVIRONMENT_STATE, STATE, TACTILE
-from schemas.errors import EXIT_BAD_INPUT, InvalidInput, Problem, SkillError
+from schemas.errors import InvalidInput, Problem, run_cli
 
 RETARGET_REPORT = "meta/retarget.parquet"
 FORMATS = (".bvh", ".sky")
@@ -311,17 +311,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fps", type=int, default=None, help="dataset rate [Hz] (default: the recording's)")
     parser.add_argument("--measured", type=Path, nargs="+", default=None, help="one .sky of measured angles per recording")
     args = parser.parse_args(argv)
-    try:
+
+    def action() -> int:
         report = import_capture(args.files, args.out, args.robot, args.mapping, args.object, args.objects, args.task, args.fps, args.measured)
-    except SkillError as exc:
-        for line in str(exc).splitlines() or [type(exc).__name__]:
-            print(f"error: {line}", file=sys.stderr)
-        return exc.exit_status
-    except OSError as exc:
-        print(f"error: {exc.filename or args.out}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    print(report.summary())
-    return 0
+        print(report.summary())
+        return 0
+
+    return run_cli(action, str(args.out))
 
 
 if __name__ == "__main__":

@@ -51,7 +51,7 @@ import pyarrow.parquet as pq
 from scipy.interpolate import PchipInterpolator
 
 from schemas.dataset import EE_POSITION
-from schemas.errors import EXIT_BAD_INPUT, InvalidInput, InvalidParameter, Problem, SkillError
+from schemas.errors import InvalidInput, InvalidParameter, Problem, run_cli
 
 ROBOT_TYPE = "human"
 KEYPOINTS_FILE = "keypoints.parquet"
@@ -459,7 +459,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--participant", action="append", default=None, help="keep only this participant (repeatable)")
     parser.add_argument("--size", action="append", default=None, help="keep only this object size (repeatable)")
     args = parser.parse_args(argv)
-    try:
+
+    def action() -> int:
         params = TrackedImportParams(
             fps=args.fps,
             point=args.point,
@@ -469,16 +470,10 @@ def main(argv: list[str] | None = None) -> int:
             upper_arm_length=args.upper_arm_length,
         )
         report = import_tracked(args.keypoints, args.out, params, args.participant, args.size)
-    except SkillError as exc:
-        for line in str(exc).splitlines() or [type(exc).__name__]:
-            print(f"error: {line}", file=sys.stderr)
-        return exc.exit_status
-    except OSError as exc:
-        print(f"error: {exc.filename or args.out}: {exc.strerror or exc} (is the output folder writable?)", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    print(report.summary())
-    return 0
+        print(report.summary())
+        return 0
 
+    return run_cli(action, str(args.out))
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -59,3 +59,20 @@ class InvalidDataset(InvalidInput):
 
 class InvalidParameter(InvalidInput):
     """A parameter value outside its allowed set or interval."""
+
+
+def run_cli(action, target: str = "") -> int:
+    """Run a command-line entry point's `action()` (returning its exit status): an error of
+    ours becomes one `error: ...` line per problem on stderr and its exit status, an OSError
+    one line naming the file (or `target`) and exit status 2; never a traceback."""
+    import sys
+
+    try:
+        return action()
+    except SkillError as exc:
+        for line in str(exc).splitlines() or [type(exc).__name__]:
+            print(f"error: {line}", file=sys.stderr)
+        return exc.exit_status
+    except OSError as exc:
+        print(f"error: {exc.filename or target}: {exc.strerror or exc} (is the output folder writable?)", file=sys.stderr)
+        return EXIT_BAD_INPUT

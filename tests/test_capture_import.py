@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from pipelines.bvh import parse_bvh, read_bvh
+from pipelines.bvh import parse_bvh
 from pipelines.export_capture import export_capture
 from pipelines.import_capture import RETARGET_REPORT, import_capture
 from pipelines.kinematics import RobotModel

@@ -9,9 +9,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from pipelines.bvh import read_bvh
+from pipelines.bvh import read_bvh, write_bvh
 from pipelines.export_capture import SKELETON, robot_to_bvh, skeleton_retargeting
-from pipelines.bvh import write_bvh
 from pipelines.kinematics import RobotModel
 from pipelines.retarget import JointGroup, Mapping, default_mapping, retarget, segment_globals
 from pipelines.rotations import (
