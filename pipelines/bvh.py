@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from pipelines.rotations import axis_rotation, matrix_to_euler
-from schemas.errors import InvalidInput, Problem
+from schemas.errors import InvalidInput, Problem, read_text
 
 ROTATION_CHANNELS = {"Xrotation": 0, "Yrotation": 1, "Zrotation": 2}
 POSITION_CHANNELS = {"Xposition": 0, "Yposition": 1, "Zposition": 2}
@@ -206,12 +206,7 @@ class _Tokens:
 
 def read_bvh(path: Path) -> Bvh:
     """Parse a BVH file (see the module docstring for what is checked)."""
-    path = Path(path)
-    try:
-        text = path.read_text(errors="replace")
-    except OSError as exc:
-        raise InvalidInput(Problem(str(path), f"cannot be read ({exc.strerror or exc})")) from None
-    return parse_bvh(text, str(path))
+    return parse_bvh(read_text(path), str(path))
 
 
 def parse_bvh(text: str, source: str = "<text>") -> Bvh:
@@ -325,21 +320,21 @@ def _motion_header(lines: list[str], motion_at: int, source: str) -> tuple[int, 
     rest = [(n, lines[n].strip()) for n in range(motion_at + 1, len(lines)) if lines[n].strip()]
     if len(rest) < 2:
         raise InvalidInput(Problem(f"{source}:{len(lines)}", "the motion block is truncated: 'Frames:' and 'Frame Time:' lines are missing"))
-    (n1, frames_line), (n2, time_line) = rest[0], rest[1]
-    if not frames_line.startswith("Frames:"):
-        raise InvalidInput(Problem(f"{source}:{n1 + 1}", f"expected 'Frames: N' after MOTION, found '{frames_line[:40]}'"))
-    try:
-        frames = int(frames_line.split(":", 1)[1])
-    except ValueError:
-        raise InvalidInput(Problem(f"{source}:{n1 + 1}", f"'Frames:' must give a whole number, found '{frames_line}'")) from None
+    frames = _header_value(source, rest[0], "Frames:", int, "a whole number", "after MOTION")
     if frames < 1:
-        raise InvalidInput(Problem(f"{source}:{n1 + 1}", f"declares {frames} frames; a recording needs at least one"))
-    if not time_line.startswith("Frame Time:"):
-        raise InvalidInput(Problem(f"{source}:{n2 + 1}", f"expected 'Frame Time: seconds' after 'Frames:', found '{time_line[:40]}'"))
-    try:
-        frame_time = float(time_line.split(":", 1)[1])
-    except ValueError:
-        raise InvalidInput(Problem(f"{source}:{n2 + 1}", f"'Frame Time:' must be a number of seconds, found '{time_line}'")) from None
+        raise InvalidInput(Problem(f"{source}:{rest[0][0] + 1}", f"declares {frames} frames; a recording needs at least one"))
+    frame_time = _header_value(source, rest[1], "Frame Time:", float, "a number of seconds", "after 'Frames:'")
     if not (math.isfinite(frame_time) and frame_time > 0):
-        raise InvalidInput(Problem(f"{source}:{n2 + 1}", f"'Frame Time:' must be a positive number of seconds, found {frame_time}"))
-    return frames, frame_time, n2 + 1
+        raise InvalidInput(Problem(f"{source}:{rest[1][0] + 1}", f"'Frame Time:' must be a positive number of seconds, found {frame_time}"))
+    return frames, frame_time, rest[1][0] + 1
+
+
+def _header_value(source: str, numbered: tuple[int, str], label: str, parse, kind: str, where: str):
+    """The value of a motion-block header line such as 'Frames: 240'."""
+    n, line = numbered
+    if not line.startswith(label):
+        raise InvalidInput(Problem(f"{source}:{n + 1}", f"expected '{label} {kind}' {where}, found '{line[:40]}'"))
+    try:
+        return parse(line.split(":", 1)[1])
+    except ValueError:
+        raise InvalidInput(Problem(f"{source}:{n + 1}", f"'{label}' must be {kind}, found '{line}'")) from None

@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from pipelines.bvh import Bvh, BvhJoint, from_rotations, write_bvh
 from pipelines.kinematics import RobotModel
@@ -49,15 +48,12 @@ def skeleton_joints(rt: Retargeting, orders: dict[str, str] | None = None) -> li
     orders: joint -> rotation order (default 'ZXY', as CMU's files); the root also gets
     position channels.
     """
-    robot = rt.robot
-    model, data = robot.model, robot.model.createData()
-    pin.forwardKinematics(model, data, rt.rest_q)
-    pin.updateFramePlacements(model, data)
+    origins = rt.robot.joint_origins(rt.rest_q)
     A = rt.mapping.base_axes
     pivot = {rt.base: np.zeros(3)}
     for g in rt.groups:  # a segment turns about its first joint's origin
-        pivot[g.segment] = A @ data.oMi[model.getJointId(g.joints[0])].translation * CM
-    ee = A @ data.oMf[robot.ee_frame_id].translation * CM
+        pivot[g.segment] = A @ origins[g.joints[0]] * CM
+    ee = A @ rt.robot.fk(rt.rest_q) * CM
     segments = [g.segment for g in rt.groups]
     pivot["Spine"] = 0.5 * (pivot[rt.base] + pivot[segments[0]])
     pivot["RightShoulder"] = pivot[segments[0]] + 0.5 * (pivot[segments[1]] - pivot[segments[0]])

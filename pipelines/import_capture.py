@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import sys
 import time
 from dataclasses import dataclass, field
@@ -30,14 +31,14 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-from scipy.interpolate import PchipInterpolator
 
+from pipelines.align import resample
 from pipelines.bvh import read_bvh
 from pipelines.kinematics import RobotModel
 from pipelines.retarget import Mapping, bind, default_mapping, retarget
 from pipelines.sky import TACTILE_CHANNEL, SkyTrial, read_sky
 from schemas.dataset import ACTION, ENVIRONMENT_STATE, STATE, TACTILE
-from schemas.errors import InvalidInput, Problem, run_cli
+from schemas.errors import InvalidInput, Problem, read_text, run_cli
 
 RETARGET_REPORT = "meta/retarget.parquet"
 FORMATS = (".bvh", ".sky")
@@ -45,10 +46,11 @@ FORMATS = (".bvh", ".sky")
 
 @dataclass
 class CaptureDemo:
-    """One imported recording on the dataset's grid: t (T,) [s], action and state (T, n) [rad],
+    """One imported recording on its grid at `fps`: t (T,) [s], action and state (T, n) [rad],
     tactile (T, taxels) or None, residual: joint group -> (T,) [rad] (BVH only)."""
 
     source: Path
+    fps: int
     t: np.ndarray
     action: np.ndarray
     state: np.ndarray
@@ -66,11 +68,11 @@ def grid(t0: float, t1: float, fps: int) -> np.ndarray:
     return t0 + np.arange(n) / fps
 
 
-def resample(t_src: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """PCHIP through the samples (time-domain resampling is PCHIP, SPEC section 3)."""
-    if len(t_src) == len(t) and np.array_equal(t_src, t):
-        return values.copy()
-    return PchipInterpolator(t_src, values, axis=0)(t)
+def tactile_of(trial: SkyTrial, taxels: list[str], t: np.ndarray) -> np.ndarray | None:
+    """(T, taxels) counts held on t, or None without tactile channels."""
+    if not taxels:
+        return None
+    return np.stack([hold(trial.channel(n).t, trial.channel(n).values, t) for n in taxels], axis=1)
 
 
 def hold(t_src: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -94,15 +96,17 @@ def bvh_demo(path: Path, robot: RobotModel, mapping: Mapping, fps: int | None) -
     out = retarget(rt, bvh.global_rotations(), bvh.frame_time)
     fps = fps or rate_of(bvh.frame_time, str(path))
     if abs(bvh.frame_time * fps - 1.0) < 1e-6:  # already on the grid (frame times are written rounded)
-        return CaptureDemo(path, np.arange(bvh.n_frames) / fps, out.q, out.q.copy(), None, out.residual)
+        return CaptureDemo(path, fps, np.arange(bvh.n_frames) / fps, out.q, out.q.copy(), None, out.residual)
     t_src = np.arange(bvh.n_frames) * bvh.frame_time
     t = grid(0.0, float(t_src[-1]), fps)
     q = resample(t_src, out.q, t)
     residual = {k: resample(t_src, v, t) for k, v in out.residual.items()}
-    return CaptureDemo(path, t, q, q.copy(), None, residual)
+    return CaptureDemo(path, fps, t, q, q.copy(), None, residual)
 
 
-def _sky_joints(trial: SkyTrial, robot: RobotModel) -> tuple[list[str], list[str]]:
+def _sky_taxels(trial: SkyTrial, robot: RobotModel) -> list[str]:
+    """The trial's tactile channels, once every other channel is known to be a robot joint and
+    every robot joint has a channel."""
     taxels = [c.name for c in trial.channels if c.name == TACTILE_CHANNEL or c.name.startswith(TACTILE_CHANNEL + ".")]
     for c in trial.channels:
         if c.name not in robot.joint_names and c.name not in taxels:
@@ -116,13 +120,14 @@ def _sky_joints(trial: SkyTrial, robot: RobotModel) -> tuple[list[str], list[str
     missing = [j for j in robot.joint_names if trial.channel(j) is None]
     if missing:
         raise InvalidInput(Problem(trial.source, f"has no channel for joints {missing} of the {robot.robot_type!r} robot"))
-    return robot.joint_names, taxels
+    return taxels
 
 
-def sky_angles(trial: SkyTrial, robot: RobotModel, t: np.ndarray | None, fps: int | None) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """(t, q (T, n), taxel channel names) of a trial, on `t` or on a grid over the joints' overlap."""
-    joints, taxels = _sky_joints(trial, robot)
-    chans = [trial.channel(j) for j in joints]
+def sky_angles(trial: SkyTrial, robot: RobotModel, t: np.ndarray | None, fps: int | None) -> tuple[np.ndarray, np.ndarray, list[str], int]:
+    """(t, q (T, n), taxel channel names, fps) of a trial, on `t` or on a grid at `fps` (default:
+    the joints' own rate) over the joints' overlap."""
+    taxels = _sky_taxels(trial, robot)
+    chans = [trial.channel(j) for j in robot.joint_names]
     if t is None:
         t0, t1 = max(c.t[0] for c in chans), min(c.t[-1] for c in chans)
         if t1 <= t0:
@@ -142,16 +147,13 @@ def sky_angles(trial: SkyTrial, robot: RobotModel, t: np.ndarray | None, fps: in
                 Problem(f"{trial.source}:{c.line}", f"channel '{c.name}' covers {c.t[0]:.3f}-{c.t[-1]:.3f} s, not the recording's {t[0]:.3f}-{t[-1]:.3f} s")
             )
     q = np.stack([resample(c.t, c.values, t) for c in chans], axis=1)
-    return t, q, taxels
+    return t, q, taxels, fps
 
 
 def sky_demo(path: Path, robot: RobotModel, fps: int | None) -> CaptureDemo:
     trial = read_sky(path)
-    t, q, taxels = sky_angles(trial, robot, None, fps)
-    tactile = None
-    if taxels:
-        tactile = np.stack([hold(trial.channel(n).t, trial.channel(n).values, t) for n in taxels], axis=1)
-    return CaptureDemo(path, t - t[0], q, q.copy(), tactile)
+    t, q, taxels, fps = sky_angles(trial, robot, None, fps)
+    return CaptureDemo(path, fps, t - t[0], q, q.copy(), tactile_of(trial, taxels, t))
 
 
 def object_points(files: list[Path], point: list[float] | None, table: Path | None) -> list[np.ndarray]:
@@ -163,21 +165,16 @@ def object_points(files: list[Path], point: list[float] | None, table: Path | No
             raise InvalidInput(Problem("--object", f"takes 3 numbers (x y z) or 7 (x y z qx qy qz qw), got {len(point)}"))
         return [np.asarray(point, dtype=float)] * len(files)
     rows: dict[str, np.ndarray] = {}
-    try:
-        with open(table, newline="") as f:
-            reader = csv.DictReader(f)
-            need = ["recording", "x", "y", "z"]
-            if reader.fieldnames is None or any(c not in reader.fieldnames for c in need):
-                raise InvalidInput(Problem(f"{table}:1", f"needs the columns {need} (found {reader.fieldnames})"))
-            quat = all(c in reader.fieldnames for c in ("qx", "qy", "qz", "qw"))
-            for n, row in enumerate(reader, start=2):
-                try:
-                    keys = ["x", "y", "z"] + (["qx", "qy", "qz", "qw"] if quat else [])
-                    rows[row["recording"]] = np.array([float(row[c]) for c in keys])
-                except (TypeError, ValueError):
-                    raise InvalidInput(Problem(f"{table}:{n}", f"holds a value that is not a number: {row}")) from None
-    except OSError as exc:
-        raise InvalidInput(Problem(str(table), f"cannot be read ({exc.strerror or exc})")) from None
+    reader = csv.DictReader(io.StringIO(read_text(table)))
+    need = ["recording", "x", "y", "z"]
+    if reader.fieldnames is None or any(c not in reader.fieldnames for c in need):
+        raise InvalidInput(Problem(f"{table}:1", f"needs the columns {need} (found {reader.fieldnames})"))
+    keys = ["x", "y", "z"] + (["qx", "qy", "qz", "qw"] if all(c in reader.fieldnames for c in ("qx", "qy", "qz", "qw")) else [])
+    for n, row in enumerate(reader, start=2):
+        try:
+            rows[row["recording"]] = np.array([float(row[c]) for c in keys])
+        except (TypeError, ValueError):
+            raise InvalidInput(Problem(f"{table}:{n}", f"holds a value that is not a number: {row}")) from None
     out = []
     for f in files:
         value = rows.get(f.name, rows.get(f.stem))
@@ -251,15 +248,14 @@ def import_capture(
             demo = bvh_demo(f, robot, the_mapping, fps)
         else:
             demo = sky_demo(f, robot, fps)
-        if fps is None:  # the first recording's rate; the others are resampled to it
-            fps = int(round(1.0 / (demo.t[1] - demo.t[0]))) if len(demo.t) > 1 else rate_of(1.0, str(f))
+        fps = fps or demo.fps  # the first recording's rate; the others are resampled to it
         demos.append(demo)
     for d, m in zip(demos, measured or [None] * len(demos)):
         if m is not None:
             trial = read_sky(m)  # its times: seconds since the recording's start
-            _, d.state, taxels = sky_angles(trial, robot, d.t, None)
-            if taxels and d.tactile is None:  # the robot's own touch sensor, recorded beside
-                d.tactile = np.stack([hold(trial.channel(n).t, trial.channel(n).values, d.t) for n in taxels], axis=1)
+            _, d.state, taxels, _ = sky_angles(trial, robot, d.t, None)
+            if d.tactile is None:  # the robot's own touch sensor, recorded beside
+                d.tactile = tactile_of(trial, taxels, d.t)
         d.outside_limits = _limit_counts(d.action, robot)
     tactile_width = {0 if d.tactile is None else d.tactile.shape[1] for d in demos}
     if len(tactile_width) > 1:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -30,6 +31,9 @@ from schemas.dataset import (
 )
 from schemas.errors import InvalidDataset, InvalidParameter, Problem
 from pipelines.io import arrow_of
+
+if TYPE_CHECKING:
+    from pipelines.kinematics import RobotModel
 
 
 @dataclass(frozen=True)

@@ -109,6 +109,30 @@ class RobotModel:
         """q held inside the joint limits."""
         return np.clip(q, self.lower, self.upper)
 
+    def parent_joint(self, joint: str) -> str | None:
+        """The joint `joint` hangs from, None when it hangs from the base."""
+        parent = self.model.parents[self.model.getJointId(joint)]
+        return None if parent == 0 else self.model.names[parent]
+
+    def placement_rotation(self, joint: str) -> np.ndarray:
+        """(3, 3): the joint's frame in its parent joint's frame (or the base's), at zero angle."""
+        return self.model.jointPlacements[self.model.getJointId(joint)].rotation.copy()
+
+    def revolute_axis(self, joint: str) -> np.ndarray | None:
+        """The joint's unit rotation axis (3,) in its own frame; None unless it is revolute."""
+        jmodel = self.model.joints[self.model.getJointId(joint)]
+        jdata = jmodel.createData()
+        jmodel.calc(jdata, np.zeros(jmodel.nq))
+        S = np.asarray(jdata.S).reshape(6, -1)  # motion subspace: linear, angular
+        if S.shape[1] != 1 or np.linalg.norm(S[:3, 0]) > 1e-12 or np.linalg.norm(S[3:, 0]) < 1e-12:
+            return None
+        return S[3:, 0] / np.linalg.norm(S[3:, 0])
+
+    def joint_origins(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Each joint frame's origin (3,) [m] in the base frame at one joint vector q (n,)."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return {name: self.data.oMi[self.model.getJointId(name)].translation.copy() for name in self.joint_names}
+
 
 def _guess_ee_frame(model: pin.Model, urdf: Path) -> str:
     names = [f.name for f in model.frames]

@@ -87,21 +87,11 @@ def _blueprint(demos: list[str], n_plans: int):
 
 def _robot_strips(robot, joint_names: list[str], q_rows: np.ndarray) -> list[np.ndarray]:
     """Joint origins (and the ee frame) in the base frame, one polyline per configuration."""
-    import pinocchio as pin
-
-    model, data = robot.model, robot.data
-    cols = [model.joints[model.getJointId(j)].idx_q for j in joint_names]
+    cols = {j: k for k, j in enumerate(joint_names)}
     strips = []
     for row in q_rows:
-        q = pin.neutral(model)
-        q[cols] = row
-        pin.forwardKinematics(model, data, q)
-        pts = [np.array(data.oMi[i].translation) for i in range(1, model.njoints)]
-        frame = getattr(robot, "ee_frame_id", None)
-        if frame is not None:
-            pin.updateFramePlacements(model, data)
-            pts.append(np.array(data.oMf[frame].translation))
-        strips.append(np.asarray(pts, float))
+        q = np.array([row[cols[j]] if j in cols else 0.0 for j in robot.joint_names], float)
+        strips.append(np.array([*robot.joint_origins(q).values(), robot.fk(q)]))
     return strips
 
 

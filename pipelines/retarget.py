@@ -40,7 +40,7 @@ import numpy as np
 
 from pipelines.kinematics import RobotModel
 from pipelines.rotations import chain_rotation, decompose
-from schemas.errors import InvalidInput, Problem
+from schemas.errors import InvalidInput, Problem, read_text
 
 MAPPINGS_DIR = Path(__file__).resolve().parents[1] / "schemas" / "robots"
 _AXIS_WORDS = {"X": 0, "Y": 1, "Z": 2}
@@ -80,11 +80,9 @@ class Mapping:
     @classmethod
     def load(cls, path: Path) -> "Mapping":
         path = Path(path)
+        text = read_text(path)
         try:
-            text = path.read_text()
             raw = tomllib.loads(text)
-        except OSError as exc:
-            raise InvalidInput(Problem(str(path), f"cannot be read ({exc.strerror or exc})")) from None
         except tomllib.TOMLDecodeError as exc:
             raise InvalidInput(Problem(str(path), f"is not valid TOML ({exc})")) from None
 
@@ -177,49 +175,35 @@ class JointGroup:
 
 def joint_groups(robot: RobotModel, mapping: Mapping, segment_of: dict[int, str]) -> list[JointGroup]:
     """The mapping's groups bound to the robot model; `segment_of[g]` is group g's segment."""
-    model = robot.model
     names = robot.joint_names
     covered: list[str] = []
     out = []
-    previous_joint = 0  # pinocchio's universe
+    previous: str | None = None  # the base
     for g, spec in enumerate(mapping.groups):
+        axes, fixed = [], np.eye(3)
         for j in spec.joints:
             if j not in names:
-                raise InvalidInput(
-                    Problem(mapping.where(j), f"joint '{j}' is not a joint of the {robot.robot_type!r} model {names}")
-                )
-        ids = [model.getJointId(j) for j in spec.joints]
-        axes, fixed = [], np.eye(3)
-        for j, jid in zip(spec.joints, ids):
-            if model.parents[jid] != previous_joint:
+                raise InvalidInput(Problem(mapping.where(j), f"joint '{j}' is not a joint of the {robot.robot_type!r} model {names}"))
+            if robot.parent_joint(j) != previous:
                 raise InvalidInput(
                     Problem(
                         mapping.where(j),
-                        f"joint '{j}' does not follow '{model.names[previous_joint]}' in the robot's chain; "
+                        f"joint '{j}' does not follow '{previous or 'the base'}' in the robot's chain; "
                         "list the groups, and the joints inside each, from the base outwards",
                     )
                 )
-            fixed = fixed @ model.jointPlacements[jid].rotation
-            axes.append(fixed @ _revolute_axis(robot, jid, mapping.where(j)))
-            previous_joint = jid
+            axis = robot.revolute_axis(j)
+            if axis is None:
+                raise InvalidInput(Problem(mapping.where(j), f"joint '{j}' is not a revolute joint; only rotations can be retargeted"))
+            fixed = fixed @ robot.placement_rotation(j)
+            axes.append(fixed @ axis)
+            previous = j
         covered += spec.joints
-        out.append(
-            JointGroup(segment_of[g], spec.joints, tuple(names.index(j) for j in spec.joints), tuple(axes), fixed.copy())
-        )
+        out.append(JointGroup(segment_of[g], spec.joints, tuple(names.index(j) for j in spec.joints), tuple(axes), fixed.copy()))
     missing = [j for j in names if j not in covered]
     if missing:
         raise InvalidInput(Problem(str(mapping.source), f"joints {missing} belong to no group; every joint needs one"))
     return out
-
-
-def _revolute_axis(robot: RobotModel, jid: int, where: str) -> np.ndarray:
-    joint = robot.model.joints[jid]
-    data = joint.createData()
-    joint.calc(data, np.zeros(joint.nq))
-    S = np.asarray(data.S).reshape(6, -1)
-    if S.shape[1] != 1 or np.linalg.norm(S[:3, 0]) > 1e-12 or np.linalg.norm(S[3:, 0]) < 1e-12:
-        raise InvalidInput(Problem(where, f"joint '{robot.model.names[jid]}' is not a revolute joint; only rotations can be retargeted"))
-    return S[3:, 0] / np.linalg.norm(S[3:, 0])
 
 
 @dataclass

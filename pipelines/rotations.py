@@ -19,8 +19,6 @@ Matrices are active (v' = R v), shape (T, 3, 3); angles in radians.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -45,47 +43,23 @@ def euler_to_matrix(angles: np.ndarray, order: str) -> np.ndarray:
 def matrix_to_euler(R: np.ndarray, order: str, start: np.ndarray | None = None) -> np.ndarray:
     """Euler angles (T, 3) [rad] of rotations R (T, 3, 3) in `order`, continuous over frames.
 
-    Every rotation has two Tait-Bryan solutions (a, b, c) and (a + pi, pi - b, c + pi); each
-    frame keeps the one nearest the previous frame, shifted by whole turns to follow it (the
-    first frame follows `start`, default zeros). At gimbal lock (middle angle +-90 deg) only the
-    sum or difference of the outer angles is defined; the first angle then keeps its previous
+    The three-axis `decompose` about the order's axes: of the two solutions of each frame the
+    one nearest the previous frame is kept, shifted by whole turns to follow it (the first frame
+    follows `start`, default zeros). At gimbal lock (middle angle +-90 deg) only the sum or
+    difference of the outer angles is defined; the outermost factor's angle keeps its previous
     value.
     """
     _check_order(order)
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    rot = Rotation.from_matrix(R)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # scipy warns at gimbal lock; handled below
-        first = rot.as_euler(order)
-    second = np.stack([first[:, 0] + np.pi, np.pi - first[:, 1], first[:, 2] + np.pi], axis=1)
-    locked = np.abs(np.cos(first[:, 1])) < 1e-9
-    out = np.empty_like(first)
-    previous = np.zeros(3) if start is None else np.asarray(start, dtype=float)
-    for k in range(len(first)):
-        if locked[k]:
-            out[k] = _locked_euler(R[k], order, previous)
-        else:
-            a = previous + wrap(first[k] - previous)
-            b = previous + wrap(second[k] - previous)
-            out[k] = a if np.sum((a - previous) ** 2) <= np.sum((b - previous) ** 2) else b
-        previous = out[k]
-    return out
-
-
-def _locked_euler(R: np.ndarray, order: str, previous: np.ndarray) -> np.ndarray:
-    """Gimbal lock: keep the first angle, solve the middle one and the last one exactly."""
-    a0 = previous[0]
     axes = [_AXIS[c.upper()] for c in order]
-    if order.islower():  # extrinsic: R = R3 R2 R1, so the first applied axis is the last factor
-        rest = R @ axis_rotation(axes[0], np.array([-a0]))[0]
-        q = decompose(rest[None], [axes[2], axes[1]], start=previous[[2, 1]])[0][0]
-        return previous + wrap(np.array([a0, q[1], q[0]]) - previous)
-    rest = axis_rotation(axes[0], np.array([-a0]))[0] @ R
-    q = decompose(rest[None], [axes[1], axes[2]], start=previous[1:])[0][0]
-    return previous + wrap(np.array([a0, q[0], q[1]]) - previous)
+    start = np.zeros(3) if start is None else np.asarray(start, dtype=float)
+    if order.isupper():  # intrinsic: R = R_a0 R_a1 R_a2
+        return decompose(R, axes, start=start)[0]
+    # extrinsic: the first angle turns about a fixed axis first, so R = R_a2 R_a1 R_a0
+    return decompose(R, axes[::-1], start=start[::-1])[0][:, ::-1]
 
 
-_AXIS = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
+_AXIS = dict(zip("XYZ", np.eye(3)))
 
 
 def wrap(angle: np.ndarray) -> np.ndarray:
@@ -146,8 +120,6 @@ def angle_about(w: np.ndarray, p: np.ndarray, target: np.ndarray) -> tuple[np.nd
 
 
 DEGENERATE = 1e-9  # below this, an axis-crossing part is taken as zero (gimbal lock)
-
-
 DAMPING = 0.05  # [rad of residual per rad of joint motion] near a singularity (see decompose)
 ILL_CONDITIONED = 0.05  # smallest singular value of the axes' Jacobian below which damping applies
 
@@ -204,15 +176,11 @@ def decompose(
         r_fit = _residual(N[idx], axes, q_fit)
         better = r_fit < residual[idx]
         q[idx[better]], residual[idx[better]] = q_fit[better], r_fit[better]
-    weak = np.zeros(T, bool)
+    lower, upper = (np.full(k, -np.inf), np.full(k, np.inf)) if limits is None else (np.asarray(b, float) for b in limits)
+    weak = np.any((q < lower - 1e-12) | (q > upper + 1e-12), axis=1)
     if k >= 2 and np.isfinite(max_step):
         step = np.abs(np.diff(q, axis=0, prepend=start[None])).max(axis=1)
-        weak = (_smallest_singular_value(axes, q) < ILL_CONDITIONED) & (step > max_step)
-    if limits is not None:
-        lower, upper = (np.asarray(b, dtype=float) for b in limits)
-        weak |= np.any((q < lower - 1e-12) | (q > upper + 1e-12), axis=1)
-    else:
-        lower, upper = np.full(k, -np.inf), np.full(k, np.inf)
+        weak |= (_smallest_singular_value(axes, q) < ILL_CONDITIONED) & (step > max_step)
     if weak.any():
         q, residual = _damped_sequential(N, axes, q, residual, weak, start, (lower, upper), iterations)
         q = _continuous(q, start)
@@ -290,8 +258,7 @@ def _damped_sequential(
 def _two_axes(N: np.ndarray, axes: list[np.ndarray]) -> np.ndarray:
     w1, w2 = axes
     q1, across = angle_about(w1, np.tile(w2, (len(N), 1)), N @ w2)
-    if np.any(across < DEGENERATE):  # w2 parallel to w1: only the sum is defined
-        q1 = np.where(across < DEGENERATE, 0.0, q1)
+    q1 = np.where(across < DEGENERATE, 0.0, q1)  # w2 parallel to w1: only the sum is defined
     rest = np.einsum("tji,tjk->tik", axis_rotation(w1, q1), N)
     return np.stack([q1, single_axis_angle(rest, w2)], axis=1)
 

@@ -730,7 +730,6 @@ def _default_per_demo(demos, ivs, sims, n, params, brute: bool):
     D = len(demos)
     if brute:
         chains = [_all_chains(iv.comp, n) for iv in ivs]
-        totals = [float(len(c)) for c in chains]
         scores = [np.zeros(len(c)) for c in chains]
         for a, b in itertools.combinations(range(D), 2):
             P = _pair_matrix(sims[a][b], chains[a], chains[b])
@@ -742,7 +741,6 @@ def _default_per_demo(demos, ivs, sims, n, params, brute: bool):
             ranked.append([(float(scores[a][o]), tuple(int(x) for x in chains[a][o])) for o in order])
     else:
         cnt = [_counts(iv.comp, n) for iv in ivs]
-        totals = [c[1] for c in cnt]
         ranked = []
         for a in range(D):
             U = np.zeros((n, len(ivs[a].ii)))

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from schemas.errors import InvalidInput, Problem
+from schemas.errors import InvalidInput, Problem, read_text
 
 TACTILE_CHANNEL = "tactile"
 _PAIR = re.compile(r"^\(\s*([^,\s]+)\s*,\s*([^,\s)]+)\s*\)$")
@@ -74,12 +74,7 @@ def write_sky(path: Path, trial: SkyTrial) -> None:
 
 
 def read_sky(path: Path) -> SkyTrial:
-    path = Path(path)
-    try:
-        text = path.read_text(errors="replace")
-    except OSError as exc:
-        raise InvalidInput(Problem(str(path), f"cannot be read ({exc.strerror or exc})")) from None
-    return parse_sky(text, str(path))
+    return parse_sky(read_text(path), str(path))
 
 
 def parse_sky(text: str, source: str = "<text>") -> SkyTrial:

@@ -61,6 +61,16 @@ class InvalidParameter(InvalidInput):
     """A parameter value outside its allowed set or interval."""
 
 
+def read_text(path) -> str:
+    """The text of a user's input file, or one InvalidInput naming it (never a traceback)."""
+    from pathlib import Path
+
+    try:
+        return Path(path).read_text(errors="replace")
+    except OSError as exc:
+        raise InvalidInput(Problem(str(path), f"cannot be read ({exc.strerror or exc})")) from None
+
+
 def run_cli(action, target: str = "") -> int:
     """Run a command-line entry point's `action()` (returning its exit status): an error of
     ours becomes one `error: ...` line per problem on stderr and its exit status, an OSError

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from schemas.errors import EXIT_BAD_INPUT, InvalidDataset
+from schemas.errors import EXIT_BAD_INPUT, run_cli
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -15,14 +15,12 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     from schemas.dataset import validate_dataset
 
-    try:
+    def action() -> int:
         info = validate_dataset(Path(args[0]))
-    except InvalidDataset as exc:
-        for problem in exc.problems:
-            print(f"error: {problem}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    print(f"{args[0]}: valid LeRobot {info['codebase_version']} demo dataset, {info.get('total_episodes')} demos, {info.get('robot_type')}")
-    return 0
+        print(f"{args[0]}: valid LeRobot {info['codebase_version']} demo dataset, {info.get('total_episodes')} demos, {info.get('robot_type')}")
+        return 0
+
+    return run_cli(action, args[0])
 
 
 if __name__ == "__main__":
