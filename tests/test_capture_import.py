@@ -229,6 +229,6 @@ def test_real_recording_runs_through_learn(tmp_path):
     out = tmp_path / "pirouette"
     import_capture([REAL_BVH], out, object_point=[-0.06, 0.145, 0.0925], task="pirouette")
     r = run("-m", "pipelines.learn", str(out), "--artifacts", str(tmp_path / "art"), "--no-report")
-    assert r.returncode in (0, 2), r.stderr
-    assert "Traceback" not in r.stderr
-    assert (tmp_path / "art" / "demos.parquet").exists()
+    assert r.returncode == 0, r.stderr
+    assert "warning: only demo 0 has candidates" in r.stderr  # one demo: nothing to compare with
+    assert (tmp_path / "art" / "skill").is_dir() and (tmp_path / "art" / "markers.parquet").exists()
