@@ -290,6 +290,10 @@ def rows() -> list[tuple[str, str, str]]:
         out_rows.append((f"{ds}: canonical peak speed / mean demo peak, ours", f"{f.peak_speed_canonical / mean_peak:.3f} ({f.peak_speed_canonical:.3f} / {mean_peak:.3f} m/s)", "goal within 10 % (0.90-1.10)"))
         out_rows.append((f"{ds}: same, plain average (uniform resampling)", f"{plain_peak / mean_peak:.3f}", f"ours {f.peak_speed_canonical / mean_peak:.3f}"))
         out_rows.append((f"{ds}: same, tslearn DBA (60 Hz)", f"{dba_peak / mean_peak:.3f}", f"ours {f.peak_speed_canonical / mean_peak:.3f}"))
+    for ds in DATASETS:
+        f, th = ours[ds], thesis[ds]
+        out_rows.append((f"{ds}: correlation of the demos (hand excursion), before -> after", f"{f.correlation_before:.3f} -> {f.correlation_after:.3f}", f"goal >= 0.95 and above before; thesis mode {th.correlation_after:.3f}"))
+        out_rows.append((f"{ds}: same, distance to the object point (not the figure)", f"{f.object_distance_before:.3f} -> {f.object_distance_after:.3f}", "its shape depends on where the object lies"))
     out_rows.append(("bench time: pipelines (default + thesis) / ruptures / canonical", f"{t_pipe:.1f} / {t_rpt:.1f} / {t_canon:.1f} s", f"{len(tasks)} demos, 2 processes"))
     return out_rows
 

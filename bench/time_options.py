@@ -2,8 +2,9 @@
 
 Every row runs the DAG on all six shipped datasets with one parameter changed from the default
 mode (or from the thesis mode), and sums the figures over the datasets: candidate recall and
-precision, chosen-marker F1 (+-50 ms, against the generator's ground truth), the mean of the
-datasets' correlations after alignment, and the worst canonical peak-speed ratio.
+precision, chosen-marker F1 (+-50 ms, against the generator's ground truth), the worst of the
+datasets' correlations after alignment (hand excursion; the figure holds per dataset), and the
+worst canonical peak-speed ratio.
 """
 
 from __future__ import annotations
@@ -76,7 +77,7 @@ def evaluate(mode: str, overrides: dict, work: Path) -> dict:
         "cand_recall": cand.recall,
         "cand_precision": cand.precision,
         "f1": chosen.f1,
-        "corr": sum(corr) / len(corr),
+        "worst_corr": min(corr),
         "worst_peak": max(ratios, key=lambda r: abs(1 - r)),
     }
 
@@ -96,7 +97,7 @@ def rows(verbose: bool = False) -> list[tuple[str, str, str]]:
             out.append(
                 (
                     label,
-                    f"cand R {r['cand_recall']:.3f} P {r['cand_precision']:.3f} | chosen F1 {r['f1']:.3f} | corr {r['corr']:.3f} | worst peak ratio {r['worst_peak']:.2f}",
+                    f"cand R {r['cand_recall']:.3f} P {r['cand_precision']:.3f} | chosen F1 {r['f1']:.3f} | worst corr {r['worst_corr']:.3f} | worst peak ratio {r['worst_peak']:.2f}",
                     f"{time.perf_counter() - t0:.1f} s",
                 )
             )

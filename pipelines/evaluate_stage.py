@@ -54,6 +54,9 @@ def evaluate(dataset: Path, artifacts: Path) -> tuple[pa.Table, dict, dict]:
         "ground_truth": has_truth,
         "correlation_before": f.correlation_before,
         "correlation_after": f.correlation_after,
+        "correlation_signal": "hand excursion (distance of the end effector from its start position)",
+        "object_distance_correlation_before": f.object_distance_before,
+        "object_distance_correlation_after": f.object_distance_after,
         "peak_speed_canonical": f.peak_speed_canonical,
         "peak_speed_demos_mean": f.peak_speed_demos_mean,
         "contact_error_reference": "true object point" if has_truth else "the demo's own object point (reproduction)",
@@ -69,4 +72,5 @@ def evaluate(dataset: Path, artifacts: Path) -> tuple[pa.Table, dict, dict]:
         if values:
             metrics[f"loo_contact_error_median_{method}"] = float(np.median(values))
             metrics[f"loo_contact_error_max_{method}"] = float(np.max(values))
+    metrics = {k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in metrics.items()}  # JSON has no NaN: null
     return table, {"reference": metrics["contact_error_reference"]}, metrics

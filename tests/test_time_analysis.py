@@ -8,8 +8,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from demogen.motion import min_jerk
-from pipelines.align import Warp, average_knots, warps
-from pipelines.evaluate import time_figures
+from pipelines.align import AlignParams, Warp, align, average_knots, warps
+from pipelines.evaluate import excursion, object_distance, time_figures
+from pipelines.io import read_metadata
+from pipelines.metrics import mean_pairwise_correlation, pearson
 from pipelines.runner import run
 from pipelines.segment import SegmentParams, mataric, segment_demo, thresholds
 from pipelines.stages import default_stages
@@ -106,8 +108,47 @@ def test_default_mode_reaches_the_issue_figures(name, figures):
     f, _ = figures[name]
     assert f.candidates.recall >= 0.98, f.candidates
     assert f.chosen.f1 >= 0.95, f.chosen
-    assert f.correlation_after > f.correlation_before
+    assert f.correlation_after >= 0.95 and f.correlation_after > f.correlation_before
     assert abs(f.peak_speed_canonical / f.peak_speed_demos_mean - 1) <= 0.10
+
+
+def dtw_correlation(x: np.ndarray, y: np.ndarray) -> float:
+    """Pearson correlation of two 1-D signals after the best free time warp of one onto the
+    other (tslearn's DTW path): what no alignment can beat."""
+    from tslearn.metrics import dtw_path
+
+    path = np.array(dtw_path(x / x.std(), y / y.std())[0])
+    return pearson(x[path[:, 0]], y[path[:, 1]])
+
+
+def truth_aligned_paths(name: str, art) -> tuple[dict, dict]:
+    """Hand paths (demo -> (T, 3)) warped by the generator's true markers alone (no inner
+    knots: the true timing), and the object points."""
+    import pyarrow as pa
+
+    demos = pq.read_table(art / "demos.parquet")
+    gt = pq.read_table(DATASETS / name / "meta" / "ground_truth.parquet").to_pandas()
+    markers = pa.table({k: pa.array(gt[k].to_numpy(), pa.int32() if k in ("demo", "segment") else pa.float64()) for k in ("demo", "segment", "begin_t", "end_t")})
+    aligned = align(demos, markers, read_metadata(art / "demos.parquet")["joint_names"], AlignParams(peak_knots=False))["aligned.parquet"][0].to_pandas()
+    d = demos.to_pandas()
+    points = {k: g[["O_x", "O_y", "O_z"]].to_numpy()[0] for k, g in d.groupby("demo")}
+    return {k: g[["ee_x", "ee_y", "ee_z"]].to_numpy() for k, g in aligned.groupby("demo")}, points
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_correlation_signal_measures_timing_not_geometry(name, figures):
+    """The figure's signal must read near 1 when the timing is right: the hand excursion does
+    with the generator's true markers on every dataset. The object distance does not on the
+    swat (its retract passes the object closer or farther depending on where it lies): even a
+    free time warp leaves it below 0.95, so no alignment could reach the figure on it."""
+    _, art = figures[name]
+    paths, points = truth_aligned_paths(name, art)
+    assert mean_pairwise_correlation([excursion(x) for x in paths.values()]) >= 0.98
+    if name == "leonardo_swat":
+        to_object = [object_distance(x, points[d])[:, 0] for d, x in paths.items()]
+        assert mean_pairwise_correlation(to_object) < 0.85
+        free = [dtw_correlation(to_object[i], to_object[j]) for i in range(len(to_object)) for j in range(i + 1, len(to_object))]
+        assert np.mean(free) < 0.95
 
 
 @pytest.mark.parametrize("name", NAMES)
