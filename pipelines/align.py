@@ -50,7 +50,8 @@ class AlignParams:
 
 @dataclass
 class Warp:
-    """tau -> t of one demo: PCHIP through (tau_knots, t_knots), both strictly increasing [s]."""
+    """tau -> t of one demo: PCHIP through (tau_knots, t_knots) [s], tau_knots strictly
+    increasing, t_knots non-decreasing (PCHIP keeps the warp monotone, flat where t repeats)."""
 
     tau_knots: np.ndarray
     t_knots: np.ndarray
@@ -73,10 +74,14 @@ def average_knots(markers: dict[int, np.ndarray], lengths: dict[int, float]) -> 
 def warps(markers: dict[int, np.ndarray], lengths: dict[int, float]) -> tuple[np.ndarray, dict[int, Warp]]:
     """The canonical knots and every demo's warp. markers: demo -> [b1, e1, ..., bN, eN] [s]."""
     tau = average_knots(markers, lengths)
+    # One knot set for every demo (a skill interpolates each knot's time over the object point):
+    # only a knot that coincides with the previous one in canonical time goes, in all demos. A
+    # demo's own repeated time (a first begin at 0, a last end at its last sample) stays, as a
+    # flat stretch of its warp.
+    keep = np.concatenate([[True], np.diff(tau) > 1e-9])
     out = {}
     for d, m in markers.items():
         t = np.concatenate([[0.0], m, [lengths[d]]])
-        keep = np.concatenate([[True], np.diff(tau) > 1e-9]) & np.concatenate([[True], np.diff(t) > 1e-9])
         out[d] = Warp(tau[keep], t[keep])
     return tau, out
 

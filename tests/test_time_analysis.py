@@ -85,6 +85,22 @@ def test_warps_are_monotone_and_put_every_marker_on_its_average():
         assert warp(tau[-1:])[0] == pytest.approx(lengths[d])
 
 
+def test_a_demo_that_moves_from_its_first_sample_keeps_every_knot():
+    """A begin at 0 or an end at the last sample repeats a time in that demo only: every demo
+    keeps the same knots (a skill interpolates each knot's time over the object point), and
+    the warp holds still over the repeated stretch instead of dropping the knot."""
+    markers = {0: np.array([0.0, 1.0]), 1: np.array([0.4, 1.2])}
+    lengths = {0: 1.0, 1: 2.0}
+    tau, w = warps(markers, lengths)
+    np.testing.assert_allclose(tau, [0.0, 0.2, 1.1, 1.5])
+    assert len(w[0].tau_knots) == len(w[1].tau_knots) == 4
+    grid = np.linspace(0, tau[-1], 1000)
+    for d in w:
+        assert np.all(np.diff(w[d](grid)) >= 0)
+    np.testing.assert_array_equal(w[0](np.linspace(0, 0.2, 11)), 0.0)  # still at its first sample
+    np.testing.assert_allclose(w[0](np.linspace(1.1, 1.5, 11)), 1.0)  # and at its last
+
+
 def test_average_knots_hold_the_mean_tail_after_the_last_end():
     knots = average_knots({0: np.array([1.0, 2.0]), 1: np.array([2.0, 4.0])}, {0: 3.0, 1: 4.0})
     np.testing.assert_allclose(knots, [0.0, 1.5, 3.0, 3.0 + 0.5 * (1.0 + 0.0)])
