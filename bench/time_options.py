@@ -58,6 +58,7 @@ def variants() -> list[tuple[str, str, dict]]:
         ("default, summed ranking (not joint)", "default", {"selection": replace(sel, joint=False)}),
         ("default, no warp cost", "default", {"selection": replace(sel, warp_weight=0.0)}),
         ("default, no coverage reward", "default", {"selection": replace(sel, coverage_weight=0.0)}),
+        ("default, no rest term", "default", {"selection": replace(sel, rest_weight=0.0)}),
         ("default, N = N_min (no size search)", "default", {"selection": replace(sel, n_segments=None)}),
         ("default, no peak knots", "default", {"alignment": replace(ali, peak_knots=False)}),
     ]

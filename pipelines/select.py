@@ -33,7 +33,10 @@ so that an exact polynomial search exists:
   sign at the mercy of noise) cannot cancel the main motion;
 * similarity sim(I, J) = dot(shape_I, shape_J) - warp_weight * |log(dur_I / dur_J)|: the warp cost
   favours small warps (so a sliver of a segment cannot match a whole one, and "all markers at
-  time zero" cannot win);
+  time zero" cannot win); plus two per-demo terms folded into the pairs (see
+  :func:`_similarity`): a reward for the share of the demo's motion the interval covers
+  (``coverage_weight``) and a penalty for the motion at its begin and end (``rest_weight``: true
+  markers lie where the motion leaves or returns to rest, the false pair at a dip does not);
 * pair score of two choices = sum over segments k of sim(I_a,k, I_b,k).
 
 With ``joint=False`` (default) the thesis's per-demo summed ranking on this score:
@@ -154,6 +157,10 @@ class SelectParams:
     coverage_weight: [similarity per unit of coverage] default mode: the reward for the share of
         the demo's motion (its `activity`) that the chosen segments cover, so that a choice
         cannot leave a whole motion out for a sliver of noise that happens to match.
+    rest_weight: [similarity per unit of boundary motion] default mode: the penalty for chosen
+        markers where the demo still moves: a segment begins when the motion leaves rest and
+        ends when it returns there (SPEC section 1), so a begin or end inside a motion (the
+        false pair at a dip, Fig 5-1) pays its `activity` there relative to the demo's peak.
     """
 
     mode: str = "default"
@@ -166,6 +173,7 @@ class SelectParams:
     top_k: int = 5
     max_nodes: int = 200_000
     coverage_weight: float = 2.0
+    rest_weight: float = 3.0
 
     def __post_init__(self) -> None:
         def bad(name: str, what: str) -> InvalidParameter:
@@ -195,6 +203,8 @@ class SelectParams:
             raise bad("max_nodes", "an int >= 1")
         if not (_is_real(self.coverage_weight) and 0.0 <= self.coverage_weight < math.inf):
             raise bad("coverage_weight", "a finite float >= 0")
+        if not (_is_real(self.rest_weight) and 0.0 <= self.rest_weight < math.inf):
+            raise bad("rest_weight", "a finite float >= 0")
 
 
 @dataclass
@@ -606,6 +616,7 @@ class _DemoIntervals:
     logdur: np.ndarray  # (n,) log of the duration [log s]
     comp: np.ndarray  # (n, n) bool: q may follow p
     coverage: np.ndarray  # (n,) share of the demo's activity inside the interval, in [0, 1]
+    boundary_motion: np.ndarray  # (n,) mean activity at the interval's begin and end / the demo's peak, in [0, 1]
 
 
 def _demo_intervals(d: DemoCandidates, samples: int) -> _DemoIntervals:
@@ -623,27 +634,32 @@ def _demo_intervals(d: DemoCandidates, samples: int) -> _DemoIntervals:
         shape = np.where(ok, shape / np.where(ok, nrm, 1.0), 0.0)
     else:
         shape = np.zeros((0, samples * C))
-    coverage = np.zeros(len(ii))
+    coverage, boundary_motion = np.zeros(len(ii)), np.zeros(len(ii))
     if d.activity is not None and len(ii):
         a = np.clip(np.asarray(d.activity, float), 0.0, None)
         cum = np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(d.t))])  # trapezoid
         total = cum[-1]
         if total > 0:
             coverage = (np.interp(e, d.t, cum) - np.interp(b, d.t, cum)) / total
-    return _DemoIntervals(ii, jj, shape, np.log(e - b), _chain_matrix(d.begins, d.ends, ii, jj), coverage)
+            boundary_motion = 0.5 * (np.interp(b, d.t, a) + np.interp(e, d.t, a)) / a.max()
+    return _DemoIntervals(ii, jj, shape, np.log(e - b), _chain_matrix(d.begins, d.ends, ii, jj), coverage, boundary_motion)
 
 
-def _similarity(p: _DemoIntervals, q: _DemoIntervals, warp_weight: float, coverage_term: float = 0.0) -> np.ndarray:
-    """sim[I, J] = dot(shape_I, shape_J) - warp_weight |log(dur_I / dur_J)| + coverage_term (cov_I + cov_J).
+def _similarity(p: _DemoIntervals, q: _DemoIntervals, warp_weight: float, coverage_term: float = 0.0, rest_term: float = 0.0) -> np.ndarray:
+    """sim[I, J] = dot(shape_I, shape_J) - warp_weight |log(dur_I / dur_J)|
+    + coverage_term (cov_I + cov_J) - rest_term (motion_I + motion_J).
 
-    The coverage term is a per-demo reward folded into the pairs: with coverage_term =
-    coverage_weight / (D - 1), summing it over the D - 1 partners of a demo and over its
-    segments gives exactly coverage_weight x (the share of its motion its choice covers), so
-    the objective stays a sum of pair scores and every search stays exact.
+    The coverage and rest terms are per-demo unary terms folded into the pairs: with
+    coverage_term = coverage_weight / (D - 1), summing it over the D - 1 partners of a demo and
+    over its segments gives exactly coverage_weight x (the share of its motion its choice
+    covers), and likewise for the boundary motion, so the objective stays a sum of pair scores
+    and every search stays exact.
     """
     sim = p.shape @ q.shape.T - warp_weight * np.abs(p.logdur[:, None] - q.logdur[None, :])
     if coverage_term:
         sim = sim + coverage_term * (p.coverage[:, None] + q.coverage[None, :])
+    if rest_term:
+        sim = sim - rest_term * (p.boundary_motion[:, None] + q.boundary_motion[None, :])
     return sim
 
 
@@ -866,7 +882,8 @@ def _default(demos: list[DemoCandidates], params: SelectParams, brute: bool) -> 
     ivs = [_demo_intervals(d, params.shape_samples) for d in demos]
     D = len(demos)
     coverage_term = params.coverage_weight / (D - 1) if D > 1 else 0.0
-    sims = [[_similarity(ivs[a], ivs[b], params.warp_weight, coverage_term) if a != b else None for b in range(D)] for a in range(D)]
+    rest_term = params.rest_weight / (D - 1) if D > 1 else 0.0
+    sims = [[_similarity(ivs[a], ivs[b], params.warp_weight, coverage_term, rest_term) if a != b else None for b in range(D)] for a in range(D)]
     results = {}
     for n in ns:
         if any(_counts(iv.comp, n)[1] == 0 for iv in ivs):
@@ -962,7 +979,8 @@ def synthetic_demos(
     scaled by +-20 % per demo, rests 0.3-0.6 s) in fixed per-segment directions, plus n_false[d]
     false candidate segments: a true bump split by a dip (a false end and a false begin inside it,
     Fig 5-1) or a small spurious bump in a rest. Candidates = true markers + false ones, jittered
-    by +-jitter [s]. Returns the demos and their true markers."""
+    by +-jitter [s]. The activity is the speed (the signal's norm), as in the pipeline. Returns
+    the demos and their true markers."""
     nf = list(n_false) if isinstance(n_false, (list, tuple)) else [int(n_false)] * n_demos
     base_dur = rng.uniform(0.6, 1.4, n_true)
     amp = rng.uniform(0.1, 0.3, n_true)  # m / s scale
@@ -1006,6 +1024,6 @@ def synthetic_demos(
         sig += rng.normal(scale=noise, size=sig.shape)
         begins = np.clip(np.sort(np.array(begins) + rng.uniform(-jitter, jitter, len(begins))), 0.0, t[-1])
         ends = np.clip(np.sort(np.array(ends) + rng.uniform(-jitter, jitter, len(ends))), 0.0, t[-1])
-        demos.append(DemoCandidates(demo=d, t=t, signal=sig, begins=begins, ends=ends))
+        demos.append(DemoCandidates(demo=d, t=t, signal=sig, begins=begins, ends=ends, activity=np.linalg.norm(sig, axis=1)))
         truth[d] = segs
     return demos, truth

@@ -307,6 +307,17 @@ def test_recovery_rates_over_seeds():
     assert got["default"] >= 32 and got["thesis"] >= 32, got
 
 
+def test_the_rest_term_keeps_the_true_markers_among_many_false_ones():
+    """6 demos, 4 true segments and 8 false candidate segments each (mostly true segments split
+    at a dip): splitting the same segment matches equally well in every demo, so shape alone
+    recovers 1 demo of 6; with the penalty for markers where the motion does not rest, 6 of 6
+    (measured). The false markers at a dip lie where the speed is still 20 % of the peak."""
+    demos, truth = synthetic_demos(np.random.default_rng(0), 6, 4, [8] * 6)
+    without = _recovered(select(demos, SelectParams(n_segments=4, rest_weight=0.0)), truth)
+    with_rest = _recovered(select(demos, SelectParams(n_segments=4, rest_weight=3.0)), truth)
+    assert without <= 2 and with_rest >= 5, (without, with_rest)
+
+
 def test_ten_demos_eight_candidates_four_segments_is_fast():
     rng = np.random.default_rng(1)
     demos, _ = synthetic_demos(rng, 10, 4, [4] * 10)
@@ -334,6 +345,7 @@ def test_ten_demos_eight_candidates_four_segments_is_fast():
         ({"mode": "thesis", "joint": True}, "the 'joint' parameter of select must be False in 'thesis' mode"),
         ({"mode": "thesis", "n_segments": "auto"}, "the 'n_segments' parameter of select must be None or an int in 'thesis' mode"),
         ({"top_k": 0}, "the 'top_k' parameter of select must be an int >= 1. Got 0 instead."),
+        ({"rest_weight": -1.0}, "the 'rest_weight' parameter of select must be a finite float >= 0. Got -1.0 instead."),
     ],
 )
 def test_parameter_errors(kwargs, message):
