@@ -84,6 +84,7 @@ def PchipInterpolator(*args, **kwargs):  # noqa: N802 (scipy's class, imported o
     from scipy.interpolate import PchipInterpolator as scipy_pchip
 
     return scipy_pchip(*args, **kwargs)
+REST_WINDOW = 0.1  # s: half the 0.2 s velocity filter (SPEC section 3); the rest term looks this far around a marker
 JOINT_MAX_CHOICES = 20_000  # valid choices of one demo above which the joint search is not tried (memory)
 
 
@@ -160,7 +161,8 @@ class SelectParams:
     rest_weight: [similarity per unit of boundary motion] default mode: the penalty for chosen
         markers where the demo still moves: a segment begins when the motion leaves rest and
         ends when it returns there (SPEC section 1), so a begin or end inside a motion (the
-        false pair at a dip, Fig 5-1) pays its `activity` there relative to the demo's peak.
+        false pair at a dip, Fig 5-1) pays its `activity` there (the least within
+        REST_WINDOW of it) relative to the demo's peak.
     """
 
     mode: str = "default"
@@ -641,7 +643,13 @@ def _demo_intervals(d: DemoCandidates, samples: int) -> _DemoIntervals:
         total = cum[-1]
         if total > 0:
             coverage = (np.interp(e, d.t, cum) - np.interp(b, d.t, cum)) / total
-            boundary_motion = 0.5 * (np.interp(b, d.t, a) + np.interp(e, d.t, a)) / a.max()
+            # the least motion within REST_WINDOW of each marker: a smoothed speed has not reached
+            # zero at the onset of a fast segment, but it has within the smoothing width
+            from scipy.ndimage import minimum_filter1d
+
+            dt = (d.t[-1] - d.t[0]) / max(len(d.t) - 1, 1)
+            still = minimum_filter1d(a, size=2 * int(round(REST_WINDOW / dt)) + 1, mode="nearest") if dt > 0 else a
+            boundary_motion = 0.5 * (np.interp(b, d.t, still) + np.interp(e, d.t, still)) / a.max()
     return _DemoIntervals(ii, jj, shape, np.log(e - b), _chain_matrix(d.begins, d.ends, ii, jj), coverage, boundary_motion)
 
 

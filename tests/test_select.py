@@ -308,14 +308,18 @@ def test_recovery_rates_over_seeds():
 
 
 def test_the_rest_term_keeps_the_true_markers_among_many_false_ones():
-    """6 demos, 4 true segments and 8 false candidate segments each (mostly true segments split
-    at a dip): splitting the same segment matches equally well in every demo, so shape alone
-    recovers 1 demo of 6; with the penalty for markers where the motion does not rest, 6 of 6
-    (measured). The false markers at a dip lie where the speed is still 20 % of the peak."""
-    demos, truth = synthetic_demos(np.random.default_rng(0), 6, 4, [8] * 6)
-    without = _recovered(select(demos, SelectParams(n_segments=4, rest_weight=0.0)), truth)
-    with_rest = _recovered(select(demos, SelectParams(n_segments=4, rest_weight=3.0)), truth)
-    assert without <= 2 and with_rest >= 5, (without, with_rest)
+    """3 and 6 demos, 4 true segments and 8 false candidate segments each (true segments split at
+    a dip, small bumps in the rests), 5 seeds, 45 demos: splitting the same segment matches
+    equally well in every demo, so shape alone recovers 6 demos; with the penalty for markers
+    where the motion does not rest, 20 (measured). The false markers at a dip lie where the
+    speed is still 20 % of the peak."""
+    got = {0.0: 0, 3.0: 0}
+    for seed in range(5):
+        for n_demos in (3, 6):
+            demos, truth = synthetic_demos(np.random.default_rng(seed), n_demos, 4, [8] * n_demos)
+            for w in got:
+                got[w] += _recovered(select(demos, SelectParams(n_segments=4, rest_weight=w)), truth)
+    assert got[0.0] <= 10 and got[3.0] >= 16, got
 
 
 def test_ten_demos_eight_candidates_four_segments_is_fast():
