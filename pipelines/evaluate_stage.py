@@ -18,7 +18,7 @@ import pyarrow as pa
 
 from pipelines.evaluate import time_figures, truth_markers
 from pipelines.evaluate_plans import METHODS, contact_error, plan_ee, truth_points
-from pipelines.io import arrow_of, read_metadata
+from pipelines.io import arrow_of
 from pipelines.plan import Skill
 from schemas.artifacts import EVALUATION
 
@@ -28,9 +28,7 @@ def evaluate(dataset: Path, artifacts: Path) -> tuple[pa.Table, dict, dict]:
     has_truth = truth_markers(dataset) is not None
     f = time_figures(artifacts, dataset)
     rows = {"demo": [], "method": [], "contact_error": []}
-    # a tracked-point dataset (a person, no robot) has no joints to plan with
-    robot_dataset = read_metadata(Path(artifacts) / "demos.parquet").get("kind") == "joint"
-    skill = Skill.load(artifacts) if robot_dataset else None
+    skill = Skill.load(artifacts) if Skill.plannable(artifacts) else None
     truth = truth_points(dataset) if has_truth else {}
     spatial = skill is not None and len(skill.demos) >= 2 and np.all(np.isfinite(skill.points))
     if spatial:

@@ -31,6 +31,30 @@ def collected_warnings(stages, out: Path) -> list[str]:
     return seen
 
 
+def grouped(warnings: list[str], most: int = 3) -> list[str]:
+    """The warnings for the terminal: one line for a message that more than `most` demos share
+    ('demo 4: c is ...' x 316 -> '316 demos (0, 1, 2, 3, 4, ..., 355): c is ...'), in order of
+    first appearance; the report keeps every line."""
+    import re
+
+    demos_of: dict[str, list[str]] = {}
+    for w in warnings:
+        m = re.match(r"demo (\d+): (.*)$", w, re.S)
+        if m:
+            demos_of.setdefault(m.group(2), []).append(m.group(1))
+    out, done = [], set()
+    for w in warnings:
+        m = re.match(r"demo (\d+): (.*)$", w, re.S)
+        if not m or len(demos_of[m.group(2)]) <= most:
+            out.append(w)
+        elif m.group(2) not in done:
+            ids = demos_of[m.group(2)]
+            shown = ", ".join(ids[:5]) + (f", ..., {ids[-1]}" if len(ids) > 5 else "")
+            out.append(f"{len(ids)} demos ({shown}): {m.group(2)}")
+            done.add(m.group(2))
+    return out
+
+
 def write_reports(stages, out: Path, folder: Path, name: str, reports, warnings: list[str]) -> bool:
     """The HTML report and the Rerun recording of a run, unless the ones there already match
     the artifacts (the stages' cache keys). Returns whether anything was written."""
@@ -91,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc.filename or out}: {exc.strerror or exc} (is the output folder writable?)", file=sys.stderr)
         return EXIT_BAD_INPUT
     warnings = collected_warnings(stages, out)
-    for line in warnings:
+    for line in grouped(warnings):
         print(f"warning: {line}", file=sys.stderr)
     if not args.no_report and (args.stop is None or args.stop == stages[-1].name):
         try:

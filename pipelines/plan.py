@@ -144,9 +144,17 @@ class Skill:
             return O
         return np.concatenate([O, params.orientation_scale * self.rotation_vectors(quat)[0]])
 
+    @staticmethod
+    def plannable(folder: Path) -> bool:
+        """Whether the artifacts were learned from a robot's joints: a tracked-point dataset (a
+        person's hand, no robot) has no joints to plan with, and no skill to load."""
+        return read_metadata(Path(folder) / "demos.parquet").get("kind") == "joint"
+
     @classmethod
     def load(cls, folder: Path) -> "Skill":
         folder = Path(folder)
+        if (folder / "demos.parquet").is_file() and not cls.plannable(folder):
+            raise InvalidInput([Problem(str(folder / "demos.parquet"), "kind: learned from tracked points (no robot joints): there is no skill to plan with")])
         skill_dir = folder / "skill" if (folder / "skill").is_dir() else folder
         files = [skill_dir / Path(s.file).name for s in (SKILL_EXEMPLARS, SKILL_OBJECTIVITY, SKILL_TIMING)]
         missing = [f for f in files if not f.is_file()]

@@ -114,10 +114,12 @@ def record(artifacts: Path, out: Path, name: str, plan_points: int = 3) -> Path:
     thresholds = meta.get("thresholds", {})
     msv_col = "msv_cmd_ee" if meta.get("source") == "cmd_ee" and "msv_cmd_ee" in deriv else "msv_ee"
 
+    from pipelines.plan import Skill
+
+    if not Skill.plannable(artifacts):
+        plan_points = 0  # tracked points (no robot): no plans to draw
     skill = None
     if plan_points > 0:
-        from pipelines.plan import Skill
-
         skill = Skill.load(artifacts)
         joint_names = list(skill.joint_names)
     else:

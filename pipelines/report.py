@@ -299,17 +299,19 @@ def fig_averages(art: Path, demos: pd.DataFrame) -> str:
     joints = _joint_names(demos, canonical)
     canon = canonical[canonical.group == canonical.group.iloc[0]].sort_values("tau")
     by_demo = {int(d): g.sort_values("t") for d, g in demos.groupby("demo")}
-    # the joint that moves most across the demos: the one where averaging matters
-    joint = max(joints, key=lambda j: (float(np.ptp(demos[j].to_numpy())), j))
+    # the joint that moves most across the demos: the one where averaging matters (tracked
+    # points have no joints: the hand coordinate that moves most)
+    unit = "rad" if joints else "m"
+    joint = max(joints or ["ee_x", "ee_y", "ee_z"], key=lambda j: (float(np.ptp(demos[j].to_numpy())), j))
     n_min = min(len(g) for g in by_demo.values())
     straight = np.mean([g[joint].to_numpy()[:n_min] for g in by_demo.values()], axis=0)
     t_straight = next(iter(by_demo.values())).t.to_numpy()[:n_min]
     u = np.linspace(0, 1, MAX_POINTS)
     uniform_each = {d: np.interp(u, (g.t.to_numpy() - g.t.iloc[0]) / max(np.ptp(g.t.to_numpy()), 1e-9), g[joint].to_numpy()) for d, g in by_demo.items()}
     uniform = np.mean(list(uniform_each.values()), axis=0)
-    p1 = Panel("straight average (same t)", "t [s]", f"{joint} [rad]")
-    p2 = Panel("uniform-length average", "normalised time", f"{joint} [rad]")
-    p3 = Panel("aligned average (canonical)", "τ [s]", f"{joint} [rad]")
+    p1 = Panel("straight average (same t)", "t [s]", f"{joint} [{unit}]")
+    p2 = Panel("uniform-length average", "normalised time", f"{joint} [{unit}]")
+    p3 = Panel("aligned average (canonical)", "τ [s]", f"{joint} [{unit}]")
     for i, (d, g) in enumerate(by_demo.items()):
         p1.line(g.t, g[joint], _demo_color(i), 1.0, opacity=0.45)
         p2.line(u, uniform_each[d], _demo_color(i), 1.0, opacity=0.45)
@@ -319,7 +321,7 @@ def fig_averages(art: Path, demos: pd.DataFrame) -> str:
     p2.line(u, uniform, "#000", 2.2)
     p3.line(canon.tau, canon[joint], "#000", 2.2)
     caption = (
-        f"<b>Thesis Figs 4-1, 4-2 and 5-7.</b> Joint '{_esc(joint)}' of every demo (thin, coloured) and their average (black): "
+        f"<b>Thesis Figs 4-1, 4-2 and 5-7.</b> {'Joint' if joints else 'Hand coordinate'} '{_esc(joint)}' of every demo (thin, coloured) and their average (black): "
         "straight average at equal time (over the shortest demo), average after stretching every demo to the same length, "
         "and the average after aligning the demos on their segment markers."
     )
@@ -569,18 +571,15 @@ def build_html(artifacts: Path, name: str, params: dict | None = None, timings: 
 
     art = Path(artifacts)
     demos = pd.read_parquet(art / "demos.parquet")
-    skill = Skill.load(art)
+    skill = Skill.load(art) if Skill.plannable(art) else None
     metrics = json.loads((art / "metrics.json").read_text()) if (art / "metrics.json").is_file() else {}
-    blend_fig, plan_warnings = fig_blend(art, skill)
-    figures = [
-        fig_msv(art, demos),
-        fig_averages(art, demos),
-        fig_markers(art, demos),
-        fig_frames(art, demos),
-        fig_objectivity(art),
-        blend_fig,
-        fig_error_map(art, skill),
-    ]
+    figures = [fig_msv(art, demos), fig_averages(art, demos), fig_markers(art, demos), fig_frames(art, demos), fig_objectivity(art)]
+    plan_warnings: list[str] = []
+    if skill is not None:
+        blend_fig, plan_warnings = fig_blend(art, skill)
+        figures += [blend_fig, fig_error_map(art, skill)]
+    else:
+        figures.append('<p class="none" id="no-plans">Tracked points, no robot joints: no plans, so no blend figure and no error map (thesis Figs 6-3, 6-6, 6-7).</p>')
     artifact_warnings = list(read_metadata(art / "candidates.parquet").get("warnings", []) or [])
     all_warnings = list(warnings or []) + artifact_warnings + [f"plan for the centroid: {w}" for w in plan_warnings]
     warn_html = "<ul>" + "".join(f"<li>{_esc(w)}</li>" for w in all_warnings) + "</ul>" if all_warnings else '<p class="none">none</p>'
@@ -595,8 +594,8 @@ def build_html(artifacts: Path, name: str, params: dict | None = None, timings: 
         f"<title>Skill report: {_esc(name)}</title>",
         f"<style>{CSS}</style></head><body>",
         f"<h1>Skill report: {_esc(name)}</h1>",
-        f"<p>{n_demos} demos, {len(skill.joint_names)} joints, robot '{_esc(skill.robot.robot_type if hasattr(skill.robot, 'robot_type') else '')}'; "
-        f"artifacts folder '{_esc(art.name)}'.</p>",
+        (f"<p>{n_demos} demos, {len(skill.joint_names)} joints, robot '{_esc(skill.robot.robot_type if hasattr(skill.robot, 'robot_type') else '')}'; " if skill is not None else f"<p>{n_demos} demos of tracked points (no robot); ")
+        + f"artifacts folder '{_esc(art.name)}'.</p>",
         "<h2>Metrics</h2>",
         f'<div id="metrics">{_kv_table(metrics, "metric")}</div>',
         "<h2>Figures</h2>",

@@ -86,6 +86,7 @@ def PchipInterpolator(*args, **kwargs):  # noqa: N802 (scipy's class, imported o
     return scipy_pchip(*args, **kwargs)
 REST_WINDOW = 0.1  # s: half the 0.2 s velocity filter (SPEC section 3); the rest term looks this far around a marker
 JOINT_MAX_CHOICES = 20_000  # valid choices of one demo above which the joint search is not tried (memory)
+JOINT_MAX_DEMOS = 50  # demos above which the joint search is not tried: each branch-and-bound node costs O(demos x choices)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -892,6 +893,9 @@ def _default(demos: list[DemoCandidates], params: SelectParams, brute: bool) -> 
     coverage_term = params.coverage_weight / (D - 1) if D > 1 else 0.0
     rest_term = params.rest_weight / (D - 1) if D > 1 else 0.0
     sims = [[_similarity(ivs[a], ivs[b], params.warp_weight, coverage_term, rest_term) if a != b else None for b in range(D)] for a in range(D)]
+    too_many_demos = params.joint and not brute and D > JOINT_MAX_DEMOS
+    if too_many_demos:
+        warnings.append(f"{D} demos (> {JOINT_MAX_DEMOS}): the joint search would take too long, so the per-demo summed ranking chose instead")
     results = {}
     for n in ns:
         if any(_counts(iv.comp, n)[1] == 0 for iv in ivs):
@@ -899,7 +903,7 @@ def _default(demos: list[DemoCandidates], params: SelectParams, brute: bool) -> 
                 raise _no_choice_error(demos, n)
             continue
         stats = {"valid_choices": float(sum(_counts(iv.comp, n)[1] for iv in ivs))}
-        joint = params.joint
+        joint = params.joint and not too_many_demos
         largest = max(_counts(iv.comp, n)[1] for iv in ivs)
         if joint and not brute and largest > JOINT_MAX_CHOICES:
             warnings.append(

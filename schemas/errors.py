@@ -34,7 +34,7 @@ class Problem:
             parts.append(f"demo {self.demo}")
         if self.feature is not None:
             parts.append(f"feature '{self.feature}'")
-        return ": ".join(parts) + ": " + self.message
+        return ": ".join([*parts, self.message])  # no location (a parameter): the message alone
 
 
 class SkillError(Exception):

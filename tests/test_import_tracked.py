@@ -270,3 +270,19 @@ def test_real_subset_imports_validates_and_ingests(tmp_path):
         assert ee_x[first] / rec.m_per_px == pytest.approx(np.mean([r["RWrist.x"] for r in at]), rel=1e-5)
         assert -ee_y[first] / rec.m_per_px == pytest.approx(np.mean([r["RWrist.y"] for r in at]), rel=1e-5)
         assert rec.duration_s >= 1.0 and rec.n_frames == np.sum(demo == rec.episode_index)
+
+
+def test_a_tracked_dataset_learns_with_a_report_and_no_plans(synthetic, tmp_path):
+    """make learn on tracked points (a person, no robot): every stage runs, exit 0, and the
+    report and the recording say there is no robot to plan with instead of failing on it."""
+    import json
+
+    from pipelines.learn import main as learn
+
+    assert learn([str(synthetic["out"]), "--artifacts", str(tmp_path / "art"), "--reports", str(tmp_path / "reports")]) == 0
+    folder = tmp_path / "reports" / synthetic["out"].name
+    html = (folder / "index.html").read_text()
+    assert 'id="no-plans"' in html and "of tracked points (no robot)" in html
+    assert (folder / f"{synthetic['out'].name}.rrd").stat().st_size > 0
+    metrics = json.loads((tmp_path / "art" / "metrics.json").read_text())
+    assert metrics["spatial"] is False and metrics["object_distance_correlation_after"] is None

@@ -154,3 +154,11 @@ def test_a_run_killed_mid_way_resumes_to_the_artifacts_of_a_clean_run(tmp_path):
     for f in files:
         assert (clean / f).read_bytes() == (killed / f).read_bytes(), f
     assert not list(killed.rglob(".*.tmp"))
+
+
+def test_warnings_many_demos_share_are_one_terminal_line():
+    from pipelines.learn import grouped
+
+    w = [f"demo {i}: c is the 50% quantile" for i in (0, 1, 2, 5, 9, 11)] + ["demo 3: never moves", "N = 1: summed ranking"]
+    assert grouped(w) == ["6 demos (0, 1, 2, 5, 9, ..., 11): c is the 50% quantile", "demo 3: never moves", "N = 1: summed ranking"]
+    assert grouped(w[:3]) == w[:3]  # three demos or fewer: each keeps its line

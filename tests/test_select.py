@@ -322,6 +322,15 @@ def test_the_rest_term_keeps_the_true_markers_among_many_false_ones():
     assert got[0.0] <= 10 and got[3.0] >= 16, got
 
 
+def test_many_demos_skip_the_joint_search_with_a_warning():
+    """Past JOINT_MAX_DEMOS demos (the 358 real reach-to-grasp movements in one dataset) every
+    branch-and-bound node costs O(demos x choices): the summed ranking chooses, and says so."""
+    demos, truth = synthetic_demos(np.random.default_rng(0), S.JOINT_MAX_DEMOS + 1, 3, [1] * (S.JOINT_MAX_DEMOS + 1))
+    sel = select(demos, SelectParams(joint=True, n_segments=3))
+    assert [w for w in sel.warnings if "joint search" in w] == [f"{S.JOINT_MAX_DEMOS + 1} demos (> {S.JOINT_MAX_DEMOS}): the joint search would take too long, so the per-demo summed ranking chose instead"]
+    assert _recovered(sel, truth) >= 0.9 * len(demos)
+
+
 def test_ten_demos_eight_candidates_four_segments_is_fast():
     rng = np.random.default_rng(1)
     demos, _ = synthetic_demos(rng, 10, 4, [4] * 10)
