@@ -10,7 +10,6 @@ last frame, every joint skewed by the same smoothstep as Upsilon).
 
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
@@ -92,11 +91,5 @@ def rows() -> list[tuple[str, str, str]]:
     return out
 
 
-def main() -> int:
-    table = rows()
-    print_table(table)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m bench.ik: this section alone (python -m bench runs them all)
+    print_table(rows())

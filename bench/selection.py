@@ -10,7 +10,6 @@ seconds), the exact joint search, and the thesis mode on small cases.
 
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
@@ -133,11 +132,5 @@ def rows() -> list[tuple[str, str, str]]:
     return scaling_rows() + thesis_rows()
 
 
-def main() -> int:
-    out = rows()
-    print_table(out)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m bench.selection: this section alone (python -m bench runs them all)
+    print_table(rows())

@@ -38,7 +38,6 @@ def promp_ee(skill: Skill, O: np.ndarray, exclude: int | None = None) -> np.ndar
 
     keep = [i for i, d in enumerate(skill.demos) if d != exclude]
     x = skill.rel[keep] + skill.points[keep][:, None, :]
-    T = len(skill.tau)
     s = skill.tau / skill.tau[-1]
     promp = ProMP(n_dims=3, n_weights_per_dim=PROMP_WEIGHTS)
     promp.imitate(np.tile(s, (len(keep), 1)), x)
@@ -126,10 +125,5 @@ def plan_speed() -> list[tuple[str, str, str]]:
     ]
 
 
-def main() -> int:
+if __name__ == "__main__":  # python -m bench.spatial: this section alone (python -m bench runs them all)
     print_table(plan_speed() + rows())
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

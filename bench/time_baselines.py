@@ -30,7 +30,6 @@ beside ours (peak of canonical 'speed', group 'all'). The demos are those the al
 from __future__ import annotations
 
 import shutil
-import sys
 import tempfile
 import time
 from multiprocessing import Pool
@@ -298,11 +297,5 @@ def rows() -> list[tuple[str, str, str]]:
     return out_rows
 
 
-def main() -> int:
-    table = rows()
-    print_table(table)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m bench.time_baselines: this section alone (python -m bench runs them all)
+    print_table(rows())

@@ -22,7 +22,7 @@ from pipelines.derivatives import velocities
 from pipelines.io import arrow_of
 from schemas.artifacts import ALIGNED, ALIGNMENT, CANONICAL
 from schemas.dataset import numpy_of
-from schemas.errors import InvalidParameter
+from schemas.errors import bad_parameter
 
 POSITION_COLUMNS = ("ee_x", "ee_y", "ee_z")
 SPEED_KNOTS = 0.2  # s: the thesis's velocity filter (SPEC section 3), so every path's speed is taken alike
@@ -45,7 +45,7 @@ class AlignParams:
 
     def __post_init__(self) -> None:
         if not 0.0 < self.grid_dt <= 0.1:
-            raise InvalidParameter(f"the 'grid_dt' parameter of align must be a float in (0, 0.1] s. Got {self.grid_dt!r} instead.")
+            raise bad_parameter("align", "grid_dt", self.grid_dt, "a float in (0, 0.1] s")
 
 
 @dataclass

@@ -25,7 +25,7 @@ import pyarrow as pa
 from pipelines.io import arrow_of
 from schemas.artifacts import DERIVATIVES
 from schemas.dataset import numpy_of
-from schemas.errors import InvalidParameter
+from schemas.errors import bad_parameter
 
 THESIS_TACTILE_FACTOR = 1.0 / 10000.0  # thesis 4.1.3, (1/10000) dw/dt, w in counts
 
@@ -39,9 +39,7 @@ class DerivativesParams:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.knot_spacing, (int, float)) and 0.0 < self.knot_spacing <= 2.0):
-            raise InvalidParameter(
-                f"the 'knot_spacing' parameter of derivatives must be a float in (0, 2] s. Got {self.knot_spacing!r} instead."
-            )
+            raise bad_parameter("derivatives", "knot_spacing", self.knot_spacing, "a float in (0, 2] s")
 
 
 def finite_difference(t: np.ndarray, x: np.ndarray) -> np.ndarray:

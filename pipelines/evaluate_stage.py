@@ -70,5 +70,4 @@ def evaluate(dataset: Path, artifacts: Path) -> tuple[pa.Table, dict, dict]:
         if values:
             metrics[f"loo_contact_error_median_{method}"] = float(np.median(values))
             metrics[f"loo_contact_error_max_{method}"] = float(np.max(values))
-    metrics = {k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in metrics.items()}  # JSON has no NaN: null
     return table, {"reference": metrics["contact_error_reference"]}, metrics

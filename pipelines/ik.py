@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from schemas.errors import InvalidParameter
+from schemas.errors import InvalidParameter, bad_parameter
 
 SOLVERS = ("dls", "pink")
 MAX_STEP = 0.5  # rad, the largest move of any joint in one iteration (a trust region)
@@ -81,9 +81,7 @@ class IKParams:
         def positive(name: str, unit: str = "") -> None:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
-                raise InvalidParameter(
-                    f"the '{name}' parameter of ik must be a float in (0, inf){unit}. Got {value!r} instead."
-                )
+                raise bad_parameter("ik", name, value, f"a float in (0, inf){unit}")
 
         positive("tolerance", " m")
         positive("damping", " m/rad")
@@ -91,17 +89,14 @@ class IKParams:
         positive("unreachable", " m")
         mi = self.max_iterations
         if isinstance(mi, bool) or not isinstance(mi, (int, np.integer)) or mi < 1:
-            raise InvalidParameter(f"the 'max_iterations' parameter of ik must be an int >= 1. Got {mi!r} instead.")
+            raise bad_parameter("ik", "max_iterations", mi, "an int >= 1")
         pw = self.posture_weight
         if isinstance(pw, bool) or not isinstance(pw, (int, float)) or not (0 < pw <= 1):
-            raise InvalidParameter(f"the 'posture_weight' parameter of ik must be a float in (0, 1]. Got {pw!r} instead.")
+            raise bad_parameter("ik", "posture_weight", pw, "a float in (0, 1]")
         if self.unreachable < self.tolerance:
-            raise InvalidParameter(
-                f"the 'unreachable' parameter of ik must be >= tolerance ({self.tolerance!r} m). "
-                f"Got {self.unreachable!r} instead."
-            )
+            raise bad_parameter("ik", "unreachable", self.unreachable, f">= tolerance ({self.tolerance!r} m)")
         if self.solver not in SOLVERS:
-            raise InvalidParameter(f"the 'solver' parameter of ik must be one of {list(SOLVERS)}. Got {self.solver!r} instead.")
+            raise bad_parameter("ik", "solver", self.solver, f"one of {list(SOLVERS)}")
 
 
 @dataclass

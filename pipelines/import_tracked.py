@@ -51,7 +51,7 @@ import pyarrow.parquet as pq
 from scipy.interpolate import PchipInterpolator
 
 from schemas.dataset import EE_POSITION
-from schemas.errors import InvalidInput, InvalidParameter, Problem, run_cli
+from schemas.errors import InvalidInput, InvalidParameter, Problem, bad_parameter, run_cli
 
 ROBOT_TYPE = "human"
 KEYPOINTS_FILE = "keypoints.parquet"
@@ -91,9 +91,7 @@ class TrackedImportParams:
 
     def __post_init__(self) -> None:
         def bad(name: str, want: str) -> InvalidParameter:
-            return InvalidParameter(
-                f"the '{name}' parameter of import_tracked must be {want}. Got {getattr(self, name)!r} instead."
-            )
+            return bad_parameter("import_tracked", name, getattr(self, name), want)
 
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0:
             raise bad("fps", "a positive integer [Hz]")

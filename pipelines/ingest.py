@@ -29,7 +29,7 @@ from schemas.dataset import (
     read_frames,
     validate_dataset,
 )
-from schemas.errors import InvalidDataset, InvalidParameter, Problem
+from schemas.errors import InvalidDataset, Problem, bad_parameter
 from pipelines.io import arrow_of
 
 if TYPE_CHECKING:
@@ -57,9 +57,7 @@ class IngestParams:
 
     def __post_init__(self) -> None:
         if not 0.0 < self.approach_fraction <= 1.0:
-            raise InvalidParameter(
-                f"the 'approach_fraction' parameter of ingest must be a float in (0, 1]. Got {self.approach_fraction!r} instead."
-            )
+            raise bad_parameter("ingest", "approach_fraction", self.approach_fraction, "a float in (0, 1]")
 
 
 @dataclass

@@ -37,14 +37,13 @@ def grouped(warnings: list[str], most: int = 3) -> list[str]:
     first appearance; the report keeps every line."""
     import re
 
+    parsed = [re.match(r"demo (\d+): (.*)$", w, re.S) for w in warnings]
     demos_of: dict[str, list[str]] = {}
-    for w in warnings:
-        m = re.match(r"demo (\d+): (.*)$", w, re.S)
+    for m in parsed:
         if m:
             demos_of.setdefault(m.group(2), []).append(m.group(1))
     out, done = [], set()
-    for w in warnings:
-        m = re.match(r"demo (\d+): (.*)$", w, re.S)
+    for w, m in zip(warnings, parsed):
         if not m or len(demos_of[m.group(2)]) <= most:
             out.append(w)
         elif m.group(2) not in done:

@@ -31,7 +31,7 @@ from scipy.interpolate import PchipInterpolator, RBFInterpolator
 from pipelines.io import arrow_of, read_metadata, write_parquet_atomic
 from pipelines.kinematics import RobotModel
 from schemas.artifacts import PLAN, SKILL_EXEMPLARS, SKILL_OBJECTIVITY, SKILL_TIMING
-from schemas.errors import EXIT_UNREACHABLE, InvalidInput, InvalidParameter, Problem, SkillError
+from schemas.errors import EXIT_UNREACHABLE, InvalidInput, InvalidParameter, Problem, SkillError, bad_parameter
 
 KERNELS = ("linear", "thin_plate_spline", "cubic", "gaussian")
 BLENDS = ("sigma", "variance", "per_axis", "objective", "absolute")
@@ -59,9 +59,9 @@ class PlanParams:
 
     def __post_init__(self) -> None:
         if self.kernel not in (*KERNELS, "auto"):
-            raise InvalidParameter(f"the 'kernel' parameter of plan must be one of {[*KERNELS, 'auto']}. Got {self.kernel!r} instead.")
+            raise bad_parameter("plan", "kernel", self.kernel, f"one of {[*KERNELS, 'auto']}")
         if self.blend not in BLENDS:
-            raise InvalidParameter(f"the 'blend' parameter of plan must be one of {list(BLENDS)}. Got {self.blend!r} instead.")
+            raise bad_parameter("plan", "blend", self.blend, f"one of {list(BLENDS)}")
 
 
 @dataclass

@@ -13,6 +13,7 @@ import hashlib
 import inspect
 import json
 import logging
+import math
 import sys
 import threading
 import time
@@ -151,6 +152,17 @@ def cache_key(stage: Stage, paths: dict[str, Path], code: str) -> str:
     return h.hexdigest()
 
 
+def json_safe(value):
+    """value with every non-finite float as None: JSON has no NaN or Infinity (null instead)."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def run(
     stages: list[Stage],
     dataset: Path,
@@ -206,7 +218,7 @@ def run(
             raise RuntimeError(f"stage {s.name} returned {sorted(results)}, declared {sorted(s.outputs)}")
         for name, output in results.items():
             if name.endswith(".json"):
-                write_text_atomic(json.dumps(output.metadata, indent=2, sort_keys=True) + "\n", paths[name])
+                write_text_atomic(json.dumps(json_safe(output.metadata), indent=2, sort_keys=True, allow_nan=False) + "\n", paths[name])
             else:
                 write_parquet_atomic(output.table, paths[name], output.metadata)
         write_text_atomic(key, key_file)

@@ -34,7 +34,7 @@ from pipelines.derivatives import THESIS_TACTILE_FACTOR
 from pipelines.io import arrow_of
 from schemas.artifacts import CANDIDATES
 from schemas.dataset import numpy_of
-from schemas.errors import InvalidParameter
+from schemas.errors import bad_parameter
 
 STILL_SPEED = 0.005  # m/s: a demo whose end effector never moves faster never moves
 STILL_FRACTION = 0.1  # a demo whose peak speed is below this fraction of the demos' median never moves
@@ -99,15 +99,15 @@ class SegmentParams:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise InvalidParameter(f"the 'mode' parameter of segment must be one of {list(MODES)}. Got {self.mode!r} instead.")
+            raise bad_parameter("segment", "mode", self.mode, f"one of {list(MODES)}")
         if self.source not in SOURCES:
-            raise InvalidParameter(f"the 'source' parameter of segment must be one of {list(SOURCES)}. Got {self.source!r} instead.")
+            raise bad_parameter("segment", "source", self.source, f"one of {list(SOURCES)}")
         if self.tactile is not None and self.tactile not in TACTILE_TERMS:
-            raise InvalidParameter(f"the 'tactile' parameter of segment must be one of {list(TACTILE_TERMS)}. Got {self.tactile!r} instead.")
+            raise bad_parameter("segment", "tactile", self.tactile, f"one of {list(TACTILE_TERMS)}")
         if self.refine_fit not in REFINE_FITS:
-            raise InvalidParameter(f"the 'refine_fit' parameter of segment must be one of {list(REFINE_FITS)}. Got {self.refine_fit!r} instead.")
+            raise bad_parameter("segment", "refine_fit", self.refine_fit, f"one of {list(REFINE_FITS)}")
         if not 0.0 < self.fallback_quantile < 1.0:
-            raise InvalidParameter(f"the 'fallback_quantile' parameter of segment must be a float in (0, 1). Got {self.fallback_quantile!r} instead.")
+            raise bad_parameter("segment", "fallback_quantile", self.fallback_quantile, "a float in (0, 1)")
 
     @property
     def dips(self) -> bool:

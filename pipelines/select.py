@@ -75,7 +75,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from schemas.errors import InvalidParameter
+from schemas.errors import InvalidParameter, bad_parameter
 
 MODES = ["default", "thesis"]
 
@@ -180,7 +180,7 @@ class SelectParams:
 
     def __post_init__(self) -> None:
         def bad(name: str, what: str) -> InvalidParameter:
-            return InvalidParameter(f"the '{name}' parameter of select must be {what}. Got {getattr(self, name)!r} instead.")
+            return bad_parameter("select", name, getattr(self, name), what)
 
         if self.mode not in MODES:
             raise bad("mode", f"one of {MODES}")

@@ -61,6 +61,12 @@ class InvalidParameter(InvalidInput):
     """A parameter value outside its allowed set or interval."""
 
 
+def bad_parameter(owner: str, name: str, value, want: str) -> InvalidParameter:
+    """The one message for a parameter outside its allowed set: which parameter of which stage,
+    what it must be and what it got."""
+    return InvalidParameter(f"the '{name}' parameter of {owner} must be {want}. Got {value!r} instead.")
+
+
 def read_text(path) -> str:
     """The text of a user's input file, or one InvalidInput naming it (never a traceback)."""
     from pathlib import Path

@@ -7,7 +7,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from demogen.generate import DatasetRecipe, generate_dataset, teacher_motion, yaw_matrix, yaw_quaternion
+from demogen.generate import DatasetRecipe, generate_dataset, yaw_matrix, yaw_quaternion
 from demogen.tasks import SCENES, TASKS
 from pipelines.ingest import ingest
 from pipelines.plan import PlanParams, Skill, make_plan

@@ -8,7 +8,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from demogen.motion import min_jerk
-from pipelines.align import AlignParams, Warp, align, average_knots, warps
+from pipelines.align import AlignParams, align, average_knots, warps
 from pipelines.evaluate import excursion, object_distance, time_figures
 from pipelines.io import read_metadata
 from pipelines.metrics import mean_pairwise_correlation, pearson
