@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -206,7 +206,7 @@ class Skill:
         """The kernel of KERNELS with the least leave-one-out error of the object-frame path."""
         errors = {}
         for kernel in KERNELS:
-            trial = PlanParams(kernel=kernel, blend=params.blend, timing=params.timing, smoothing=params.smoothing)
+            trial = replace(params, kernel=kernel)
             err = []
             adverbs = self.adverbs(trial)
             for i, d in enumerate(self.demos):

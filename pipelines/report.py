@@ -581,7 +581,8 @@ def build_html(artifacts: Path, name: str, params: dict | None = None, timings: 
     else:
         figures.append('<p class="none" id="no-plans">Tracked points, no robot joints: no plans, so no blend figure and no error map (thesis Figs 6-3, 6-6, 6-7).</p>')
     artifact_warnings = list(read_metadata(art / "candidates.parquet").get("warnings", []) or [])
-    all_warnings = list(warnings or []) + artifact_warnings + [f"plan for the centroid: {w}" for w in plan_warnings]
+    # learn passes the stages' warnings, which hold the candidates' ones too: each line once
+    all_warnings = list(dict.fromkeys(list(warnings or []) + artifact_warnings + [f"plan for the centroid: {w}" for w in plan_warnings]))
     warn_html = "<ul>" + "".join(f"<li>{_esc(w)}</li>" for w in all_warnings) + "</ul>" if all_warnings else '<p class="none">none</p>'
     timing_rows = {k: (f"{float(v):.3f} s" if isinstance(v, (int, float)) else v) for k, v in (timings or {}).items()}
     if timing_rows:

@@ -499,24 +499,29 @@ def _pearson_batch(x: np.ndarray, y: np.ndarray, n: np.ndarray) -> np.ndarray:
 # shared helpers
 
 
-def longest_chain(begins: np.ndarray, ends: np.ndarray) -> int:
-    """The most segments b1 < e1 < b2 < ... < eN that a demo's candidates can form.
-
-    Greedy (the earliest begin, then the earliest end after it, and so on) is optimal. For the
-    Mataric detector's paired candidates this is min(len(begins), len(ends)); refined or merged
-    candidates can pair less.
-    """
-    count, now, want_begin = 0, -math.inf, True
+def greedy_chain(begins: np.ndarray, ends: np.ndarray) -> list[tuple[float, float]]:
+    """The longest run of segments b1 < e1 < b2 < ... < eN that a demo's candidates can form,
+    as (begin, end) pairs [s]. Greedy (the earliest begin, then the earliest end after it, and
+    so on) is optimal. For the Mataric detector's paired candidates it has min(len(begins),
+    len(ends)) segments; refined or merged candidates can pair less."""
+    out, now, begin = [], -math.inf, None
     b, e = np.sort(begins), np.sort(ends)
     while True:
-        pool = b if want_begin else e
+        pool = b if begin is None else e
         later = pool[pool > now]
         if not len(later):
-            return count
+            return out
         now = float(later[0])
-        if not want_begin:
-            count += 1
-        want_begin = not want_begin
+        if begin is None:
+            begin = now
+        else:
+            out.append((begin, now))
+            begin = None
+
+
+def longest_chain(begins: np.ndarray, ends: np.ndarray) -> int:
+    """The most segments a demo's candidates can form (the length of :func:`greedy_chain`)."""
+    return len(greedy_chain(begins, ends))
 
 
 def _n_min(demos: list[DemoCandidates]) -> int:
@@ -726,16 +731,14 @@ def _kbest_chains(U: np.ndarray, comp: np.ndarray, K: int) -> list[tuple[float, 
 
 def _all_chains(comp: np.ndarray, n: int) -> np.ndarray:
     """Every chain of n intervals, (|S|, n) interval indices (plain enumeration)."""
-    m = len(comp)
-    chains = [np.arange(m)[:, None]]
-    cur = chains[0]
+    cur = np.arange(len(comp))[:, None]
     for _ in range(1, n):
         p, q = np.nonzero(comp[cur[:, -1]])
         cur = np.concatenate([cur[p], q[:, None]], axis=1)
-    return cur if n > 1 else chains[0]
+    return cur
 
 
-def _to_choice(d: DemoCandidates, iv: _DemoIntervals, chain) -> tuple[tuple[int, ...], tuple[int, ...]]:
+def _to_choice(iv: _DemoIntervals, chain) -> tuple[tuple[int, ...], tuple[int, ...]]:
     return tuple(int(iv.ii[c]) for c in chain), tuple(int(iv.jj[c]) for c in chain)
 
 
@@ -930,9 +933,9 @@ def _default(demos: list[DemoCandidates], params: SelectParams, brute: bool) -> 
     ranked, _, stats = results[n]
     choices, best = [], {}
     for d, iv, r in zip(demos, ivs, ranked):
-        best[d.demo] = _to_choice(d, iv, r[0][1])
+        best[d.demo] = _to_choice(iv, r[0][1])
         for rank, (score, chain) in enumerate(r):
-            bi, ej = _to_choice(d, iv, chain)
+            bi, ej = _to_choice(iv, chain)
             choices.append(Choice(d.demo, tuple(d.begins[list(bi)].tolist()), tuple(d.ends[list(ej)].tolist()), score, rank == 0))
     sel = _finish(demos, n, choices, best, warnings, size_scores, t0)
     sel.stats = stats

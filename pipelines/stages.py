@@ -20,7 +20,7 @@ from pipelines.objectivity import objectivity
 from pipelines.io import arrow_of, read_metadata
 from pipelines.runner import DATASET, Output, Stage
 from pipelines.segment import SegmentParams, candidates
-from pipelines.select import DemoCandidates, SelectParams, select
+from pipelines.select import DemoCandidates, SelectParams, greedy_chain, select
 from schemas.artifacts import (
     ALIGNED,
     ALIGNMENT,
@@ -113,8 +113,7 @@ def select_stage(inputs: dict[str, Path], params: SelectParams) -> dict[str, Out
     if len(usable) == 1:
         only = usable[0]
         warnings.append(f"only demo {only.demo} has candidates: its candidates are taken as chosen, nothing to compare them with")
-        pairs = list(zip(only.begins, only.ends))
-        markers = {only.demo: [(float(b), float(e)) for b, e in pairs if b < e]}
+        markers = {only.demo: greedy_chain(only.begins, only.ends)}  # never overlapping: b1 < e1 < b2 < ...
         choices = []
         n_segments = len(markers[only.demo])
     else:

@@ -163,3 +163,17 @@ def test_a_dataset_with_its_own_urdf_learns_and_plans_through_the_same_path(tmp_
     assert skill.robot.robot_type == "my_arm" and skill.robot.joint_names[0] == "torso_rotate"
     plan = make_plan(skill, skill.points.mean(axis=0))
     assert plan.table.column("reachable").to_numpy(zero_copy_only=False).all()
+
+
+def test_the_kernel_search_keeps_every_other_parameter(skills, monkeypatch):
+    """best_kernel scores each kernel with the caller's parameters, the kernel alone changed
+    (it rebuilt PlanParams by hand and dropped orientation_scale)."""
+    from dataclasses import replace
+
+    skill, _ = next(iter(skills.values()))
+    seen = []
+    original = skill.interpolators
+    monkeypatch.setattr(skill, "interpolators", lambda params, exclude=None: seen.append(params) or original(params, exclude))
+    params = PlanParams(kernel="auto", orientation_scale=0.37, smoothing=1e-9)
+    skill.best_kernel(params)
+    assert seen and all(p == replace(params, kernel=p.kernel) for p in seen)

@@ -13,8 +13,10 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
+from pipelines.io import read_metadata, write_parquet_atomic
 from pipelines.report import FIGURE_IDS, format_value, grid_errors, write_report
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -238,3 +240,22 @@ def test_png_colour_counter(tmp_path):
     path = tmp_path / "t.png"
     path.write_bytes(png)
     assert _png_colours(path) == 4 * 2  # sampled every 4th column and row: 4 x-values, rows 0 and 4
+
+
+def test_a_warning_the_stages_and_the_artifacts_both_hold_shows_once(artifacts, tmp_path):
+    """learn passes every stage's warnings, the candidates' included, and the report reads the
+    candidates' warnings too: each line appears once."""
+    from pipelines.learn import collected_warnings
+    from pipelines.stages import default_stages
+
+    stored = ["demo 0: a stored warning"]
+    meta = read_metadata(artifacts / "candidates.parquet")
+    table = pq.read_table(artifacts / "candidates.parquet")
+    copy = tmp_path / "art"
+    shutil.copytree(artifacts, copy)
+    write_parquet_atomic(table, copy / "candidates.parquet", {**meta, "warnings": stored})
+    warnings = collected_warnings(default_stages(), copy)
+    assert stored[0] in warnings
+    text = write_report(copy, tmp_path / "r.html", "dup", warnings=warnings).read_text(encoding="utf-8")
+    block = re.search(r'<div id="warnings">(.*?)</div>', text, re.S).group(1)
+    assert block.count("a stored warning") == 1

@@ -14,6 +14,7 @@ from pipelines import select as S
 from pipelines.select import (
     DemoCandidates,
     SelectParams,
+    greedy_chain,
     running_total_valid,
     select,
     select_brute_force,
@@ -63,6 +64,14 @@ def test_valid_choices_hand_cases():
     # a begin and an end at the same time are not ordered: invalid
     assert valid_choices([1.0], [1.0], 1) == []
     assert valid_choices([0.0], [1.0], 0) == []
+
+
+def test_greedy_chain_never_overlaps():
+    """A single demo's candidates are taken as chosen: they must read b1 < e1 < b2 < ...
+    (pairing begins with ends by position gave (0, 2) and (1, 3), two overlapping segments)."""
+    assert greedy_chain([0.0, 1.0], [2.0, 3.0]) == [(0.0, 2.0)]
+    assert greedy_chain([0.0, 2.5], [1.0, 2.0, 3.0]) == [(0.0, 1.0), (2.5, 3.0)]
+    assert greedy_chain([1.0], [0.5]) == []
 
 
 def test_fig_5_1_true_segment_holds_a_false_end_then_a_false_begin():
