@@ -41,9 +41,9 @@ import ruptures as rpt
 from ruptures.base import BaseCost
 from ruptures.costs import CostRbf, NotEnoughPoints
 
-from pipelines.align import resample
+from pipelines.align import SPEED_KNOTS, resample
 from pipelines.derivatives import velocities
-from pipelines.evaluate import PEAK_KNOTS, TOLERANCE, time_figures, truth_markers
+from pipelines.evaluate import TOLERANCE, time_figures, truth_markers
 from pipelines.metrics import EMPTY, MarkerScore, score_markers
 from pipelines.runner import run
 from pipelines.stages import default_stages
@@ -216,7 +216,7 @@ def speed_profiles(artifacts: Path) -> list[tuple[np.ndarray, np.ndarray]]:
     for d, g in demos.groupby("demo"):
         if d in used:
             t = g.t.to_numpy()
-            out.append((t, np.linalg.norm(velocities(t, g[["ee_x", "ee_y", "ee_z"]].to_numpy(), PEAK_KNOTS), axis=1)))
+            out.append((t, np.linalg.norm(velocities(t, g[["ee_x", "ee_y", "ee_z"]].to_numpy(), SPEED_KNOTS), axis=1)))
     return out
 
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from pipelines.align import resample
+from pipelines.align import SPEED_KNOTS, resample
 from pipelines.metrics import MarkerScore, mean_pairwise_correlation, score_markers
 from schemas.dataset import GROUND_TRUTH
 
@@ -71,15 +71,13 @@ def object_distance(ee: np.ndarray, O: np.ndarray) -> np.ndarray:
     return np.linalg.norm(ee - O, axis=1)[:, None] if np.all(np.isfinite(O)) else None
 
 
-PEAK_KNOTS = 0.2  # s: the thesis's velocity filter, the estimator the canonical speed uses too
-
-
 def peak_speed(t: np.ndarray, x: np.ndarray) -> float:
     """Peak speed [m/s] of a path x (T, 3) sampled at t [s], by one estimator for every path
-    (finite differences smoothed by a least-squares spline with knots every 0.05 s)."""
+    (finite differences smoothed by the least-squares spline the canonical speed uses, knots every
+    SPEED_KNOTS = 0.2 s)."""
     from pipelines.derivatives import velocities
 
-    return float(np.max(np.linalg.norm(velocities(t, x, PEAK_KNOTS), axis=1)))
+    return float(np.max(np.linalg.norm(velocities(t, x, SPEED_KNOTS), axis=1)))
 
 
 @dataclass

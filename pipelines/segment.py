@@ -11,11 +11,11 @@ moving gets a begin at its first sample; one still moving at its last sample get
 
 Refinement (default mode): a threshold crossing lies inside the true segment (with a
 minimum-jerk profile, about a tenth of the segment's duration late at a begin, early at an end).
-Each candidate is moved to where the motion really starts or stops: near its onset the
-distance travelled from rest grows as (t - t0)^3 (minimum jerk, and any smooth start from
-rest), so t0 is the least-squares fit of d(t) = A (t - t0)^3 over the still stretch before the
-crossing and a little after it (mirrored for an end). The fit uses positions, not the smoothed
-velocity, so the 0.2 s spline does not blur it.
+Each candidate is moved to where the motion really starts or stops, by fitting a minimum-jerk
+edge: to the normalised speed (16 u^2 (1 - u)^2 inverted per sample gives a line in t) and to
+the positions projected on the direction of travel (b + A s((t - t0) / T), with T from the
+speed peak; positions integrate the velocity's noise away) - `refine_fit` chooses either or
+both.
 
 Beyond the thesis, each an option measured against the plain detector: a fully dynamic c (the
 previous local minimum of the MSV plus a fraction of the rise), and direction-change
@@ -191,36 +191,6 @@ def dynamic_threshold(msv: np.ndarray, th: Thresholds, window: int) -> tuple[np.
     c = local_min + 0.1 * th.c
     ratio = th.ck / th.c if th.c > 0 else 1.0
     return c, c * ratio
-
-
-def onset(t: np.ndarray, x: np.ndarray, lo: int, hi: int, reverse: bool) -> float | None:
-    """Least-squares onset t0 of the motion on samples lo..hi (offset when reverse).
-
-    The positions are projected on the direction of travel (noise averages out instead of
-    adding up as in a distance) and fitted by p(t) = b + a3 tau^3 + a4 tau^4, tau = max(t - t0, 0)
-    (max(t0 - t, 0) when reverse): the start of any smooth motion from rest (minimum jerk:
-    10 u^3 - 15 u^4 + ...). Each t0 on the sample grid is solved linearly; the best residual wins.
-    Returns None when the window is too short to fit.
-    """
-    if hi - lo < 6:
-        return None
-    idx = np.arange(lo, hi + 1)
-    still, moved = (x[hi], x[lo]) if reverse else (x[lo], x[hi])
-    direction = moved - still
-    norm = float(np.linalg.norm(direction))
-    if norm <= 0.0:
-        return None
-    p = (x[idx] - still) @ (direction / norm)
-    tt = t[idx]
-    best, best_t0 = np.inf, None
-    for t0 in (tt[3:] if reverse else tt[:-3]):
-        tau = np.clip((t0 - tt) if reverse else (tt - t0), 0.0, None)
-        A = np.stack([np.ones_like(tau), tau**3, tau**4], axis=1)
-        coef, *_ = np.linalg.lstsq(A, p, rcond=None)
-        r = float(np.sum((A @ coef - p) ** 2))
-        if r < best:
-            best, best_t0 = r, float(t0)
-    return best_t0
 
 
 def _edge_fit(t: np.ndarray, ratio: np.ndarray, rising: bool, low: float = 0.08) -> float | None:
