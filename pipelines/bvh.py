@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipelines.io import write_text_atomic
 from pipelines.rotations import axis_rotation, matrix_to_euler
 from schemas.errors import InvalidInput, Problem, read_text
 
@@ -156,10 +157,7 @@ def write_bvh(path: Path, bvh: Bvh, digits: int = 8) -> None:
     emit(children[-1][0], 0)
     lines += ["MOTION", f"Frames: {bvh.n_frames}", f"Frame Time: {bvh.frame_time:.10g}"]
     lines += [fmt(row) for row in bvh.motion]
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(path)
+    write_text_atomic("\n".join(lines) + "\n", path)
 
 
 class _Tokens:

@@ -12,12 +12,14 @@ over the frames where Upsilon < 0.5 (the absolute-frame part of the motion).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 from scipy.interpolate import PchipInterpolator
 
 from pipelines.plan import PlanParams, Skill, Span, make_plan
+from schemas.dataset import GROUND_TRUTH
 
 METHODS = ("joint_rbf", "blend_skew", "blend_ik")
 BLEND_VARIANTS = ("variance", "per_axis", "objective")  # beyond the thesis, each with the frame-by-frame IK
@@ -31,23 +33,23 @@ def contact_knot(skill: Skill) -> float:
     return float(ends[int(np.argmax(ups))])
 
 
-def plan_ee(skill: Skill, O: np.ndarray, method: str, exclude: int | None = None) -> tuple[np.ndarray, dict]:
-    """End-effector path (T, 3) [m] of a method's plan for O, and extra figures."""
+BLEND_OF = {"joint_rbf": "absolute", "blend_skew": "sigma", "blend_ik": "sigma", **{v: v for v in BLEND_VARIANTS}}  # method -> PlanParams.blend
+
+
+def plan_ee(skill: Skill, O: np.ndarray, method: str, exclude: int | None = None, plan=None) -> tuple[np.ndarray, dict]:
+    """End-effector path (T, 3) [m] of a method's plan for O, and extra figures. `plan`: the
+    plan of the method's blend (BLEND_OF) when the caller already made it (the skew baseline
+    and our IK share one)."""
     from pipelines.ik import IKParams, skew
 
-    if method in BLEND_VARIANTS:
-        plan = make_plan(skill, O, PlanParams(blend=method), exclude=exclude)
-        df = plan.table.to_pandas()
-        return df[["ee_x", "ee_y", "ee_z"]].to_numpy(), {}
-    if method == "joint_rbf":
-        plan = make_plan(skill, O, PlanParams(blend="absolute"), exclude=exclude)
-        df = plan.table.to_pandas()
-        return df[["ee_x", "ee_y", "ee_z"]].to_numpy(), {}
-    plan = make_plan(skill, O, PlanParams(blend="sigma"), exclude=exclude)
+    plan = plan or make_plan(skill, O, PlanParams(blend=BLEND_OF[method]), exclude=exclude)
     df = plan.table.to_pandas()
+    ee = df[["ee_x", "ee_y", "ee_z"]].to_numpy()
     if method == "blend_ik":
         q = df[skill.joint_names].to_numpy()
-        return df[["ee_x", "ee_y", "ee_z"]].to_numpy(), {"max_step": float(np.max(np.abs(np.diff(q, axis=0)))), "residual": df.ik_residual.to_numpy()}
+        return ee, {"max_step": float(np.max(np.abs(np.diff(q, axis=0)))), "residual": df.ik_residual.to_numpy()}
+    if method != "blend_skew":
+        return ee, {}
     k = int(np.argmin(np.abs(skill.tau - contact_knot(skill))))
     q_rbf = df[[f"rbf.{j}" for j in skill.joint_names]].to_numpy()
     x_final = df[["x_final_x", "x_final_y", "x_final_z"]].to_numpy()
@@ -132,5 +134,5 @@ def trajectory_rms(skill: Skill, ee: np.ndarray, teacher: np.ndarray) -> float:
 
 
 def truth_points(dataset) -> dict[int, np.ndarray]:
-    gt = pq.read_table(f"{dataset}/meta/ground_truth.parquet").to_pandas()
+    gt = pq.read_table(Path(dataset) / GROUND_TRUTH).to_pandas()
     return {int(d): g[["O_x", "O_y", "O_z"]].to_numpy()[0] for d, g in gt.groupby("demo")}

@@ -16,16 +16,17 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from pipelines.evaluate import time_figures, truth_markers
-from pipelines.evaluate_plans import METHODS, contact_error, plan_ee, truth_points
+from pipelines.evaluate import time_figures
+from pipelines.evaluate_plans import BLEND_OF, METHODS, contact_error, plan_ee, truth_points
 from pipelines.io import arrow_of
-from pipelines.plan import Skill
+from pipelines.plan import PlanParams, Skill, make_plan
 from schemas.artifacts import EVALUATION
+from schemas.dataset import GROUND_TRUTH
 
 
 def evaluate(dataset: Path, artifacts: Path) -> tuple[pa.Table, dict, dict]:
     """(evaluation table, its metadata, metrics) of the artifacts learned from `dataset`."""
-    has_truth = truth_markers(dataset) is not None
+    has_truth = (Path(dataset) / GROUND_TRUTH).is_file()
     f = time_figures(artifacts, dataset)
     rows = {"demo": [], "method": [], "contact_error": []}
     skill = Skill.load(artifacts) if Skill.plannable(artifacts) else None
@@ -34,8 +35,9 @@ def evaluate(dataset: Path, artifacts: Path) -> tuple[pa.Table, dict, dict]:
     if spatial:
         for i, d in enumerate(skill.demos):
             target = truth.get(d, skill.points[i])
+            plans = {b: make_plan(skill, target, PlanParams(blend=b), exclude=d) for b in dict.fromkeys(BLEND_OF[m] for m in METHODS)}
             for method in METHODS:
-                ee, _ = plan_ee(skill, target, method, exclude=d)
+                ee, _ = plan_ee(skill, target, method, plan=plans[BLEND_OF[method]])
                 rows["demo"].append(d)
                 rows["method"].append(method)
                 rows["contact_error"].append(contact_error(skill, ee, target))

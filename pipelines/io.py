@@ -46,11 +46,17 @@ def write_parquet_atomic(table: pa.Table, path: Path, metadata: dict | None = No
 
 
 def write_text_atomic(text: str, path: Path) -> Path:
+    """Write UTF-8 text through a temporary file and a rename: a reader never sees half a file,
+    and a failed write leaves no temporary behind."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return path
 
 

@@ -23,13 +23,12 @@ import html
 import itertools
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from pipelines.io import read_metadata
+from pipelines.io import read_metadata, write_text_atomic
 
 FIGURE_IDS = ("fig-4-3", "fig-4-1", "fig-5-6", "fig-6-4", "fig-6-5", "fig-6-6", "fig-6-3")
 MAX_POINTS = 400
@@ -612,17 +611,7 @@ def build_html(artifacts: Path, name: str, params: dict | None = None, timings: 
 
 def write_report(artifacts: Path, out: Path, name: str, params: dict | None = None, timings: dict | None = None, warnings: list[str] | None = None) -> Path:
     """Write the self-contained HTML report of the artifacts at `out` (atomically) and return it."""
-    text = build_html(Path(artifacts), name, params, timings, warnings)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return out
+    return write_text_atomic(build_html(Path(artifacts), name, params, timings, warnings), out)
 
 
 def main(argv: list[str] | None = None) -> int:

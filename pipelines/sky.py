@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipelines.io import write_text_atomic
 from schemas.errors import InvalidInput, Problem, read_text
 
 TACTILE_CHANNEL = "tactile"
@@ -67,10 +68,7 @@ def format_sky(trial: SkyTrial) -> str:
 
 def write_sky(path: Path, trial: SkyTrial) -> None:
     """Write `trial` (atomically: a temporary file, then a rename)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(format_sky(trial))
-    tmp.replace(path)
+    write_text_atomic(format_sky(trial), path)
 
 
 def read_sky(path: Path) -> SkyTrial:
